@@ -1,0 +1,104 @@
+"""The metrics on small hand-made series and accumulators, computed here by hand.
+
+rmse is the root of the sample mean of e^2 (not of a sum over n + 1, nor the mean of e);
+the *_after metrics start at the first sample with t >= metrics.after.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators, metrics_from_series
+from wmr_adrc.simulation import kernel as K
+
+T = 0.5
+E = np.array([0.3, 0.4, 0.0, 1.2, 0.5])  # position errors at t = 0, 0.5, 1.0, 1.5, 2.0
+
+
+def _series():
+    t = np.arange(E.size) * T
+    ang = np.array([0.3, 1.0, 2.0, -0.5, 4.0])
+    return {
+        "t": t, "x": np.zeros(5), "y": np.zeros(5), "x_ref": E * np.cos(ang), "y_ref": E * np.sin(ang),
+        "u1": np.array([1.0, -2.0, 0.0, 0.5, 0.0]), "u2": np.array([0.0, 1.0, 1.0, -1.0, 2.0]),
+        "v": np.array([0.0, 0.5, 0.2, 0.2, 0.6]), "w": np.array([0.0, 1.0, 1.0, -1.0, 2.0]),
+        "omega_r": np.array([1.0, -3.0, 2.0, 0.0, 1.0]), "omega_l": np.array([0.5, 2.0, -4.0, 1.0, 0.0]),
+        "saturated": np.array([0.0, 1.0, 1.0, 0.0, 0.0]),
+        "tau_hat_x": np.array([0.0, 0.1, 0.2, 0.3, 0.4]), "tau_x": np.array([0.0, 0.0, 0.0, 0.0, 0.0]),
+        "tau_hat_y": np.array([1.0, 1.0, 1.0, 1.0, 1.0]), "tau_y": np.array([1.0, 1.0, 0.5, 1.0, 2.0]),
+    }  # fmt: skip
+
+
+HAND = {
+    "rmse": math.sqrt((0.09 + 0.16 + 0.0 + 1.44 + 0.25) / 5),
+    "rmse_after": math.sqrt((0.0 + 1.44 + 0.25) / 3),  # after = 1.0: samples 2, 3, 4
+    "max_error_after": 1.2,
+    "final_error": 0.5,
+    "iae": (0.3 + 0.4 + 0.0 + 1.2 + 0.5) * T,
+    "ise": (0.09 + 0.16 + 0.0 + 1.44 + 0.25) * T,
+    "itae": (0 * 0.3 + 0.5 * 0.4 + 1.0 * 0.0 + 1.5 * 1.2 + 2.0 * 0.5) * T,
+    "control_effort": (1 + 4 + 0 + 0.25 + 0 + 0 + 1 + 1 + 1 + 4) * T,
+    "tv_v": 0.5 + 0.3 + 0.0 + 0.4,
+    "tv_w": 1.0 + 0.0 + 2.0 + 3.0,
+    "peak_wheel_speed": 4.0,
+    "saturation_fraction": 0.4,
+    "tau_rmse_after_x": math.sqrt((0.04 + 0.09 + 0.16) / 3),
+    "tau_rmse_after_y": math.sqrt((0.25 + 0.0 + 1.0) / 3),
+}
+
+
+def test_metrics_from_series_by_hand():
+    got = metrics_from_series(_series(), T, 1.0, "fbadrc")
+    assert set(got) == set(METRIC_KEYS) | set(TAU_KEYS)
+    for k, v in HAND.items():
+        assert got[k] == pytest.approx(v, rel=1e-13, abs=1e-15), k
+    assert set(metrics_from_series(_series(), T, 1.0, "fsmc")) == set(METRIC_KEYS)
+
+
+def _accumulators():
+    m = np.zeros(K.M_SIZE)
+    after = 2
+    m[K.M_NDONE] = 5
+    m[K.M_SSE] = np.sum(E**2)
+    m[K.M_SSE_AFTER] = np.sum(E[after:] ** 2)
+    m[K.M_NAFTER] = 3
+    m[K.M_MAX_AFTER] = 1.2
+    m[K.M_FINAL] = 0.5
+    m[K.M_IAE], m[K.M_ISE], m[K.M_ITAE] = HAND["iae"], HAND["ise"], HAND["itae"]
+    m[K.M_EFFORT], m[K.M_TV_V], m[K.M_TV_W] = HAND["control_effort"], HAND["tv_v"], HAND["tv_w"]
+    m[K.M_PEAK_WHEEL] = 4.0
+    m[K.M_TAU_SSE_X], m[K.M_TAU_SSE_Y] = 0.29, 1.25
+    m[K.M_SAT] = 2
+    return m
+
+
+@pytest.mark.parametrize("controller", ["fbadrc", "fbtc"])
+def test_metrics_from_accumulators_by_hand(controller):
+    got = metrics_from_accumulators(_accumulators(), controller)
+    assert got["status"] == "ok" and got["t_fail"] is None
+    for k, v in HAND.items():
+        if k in TAU_KEYS and controller != "fbadrc":
+            assert k not in got
+            continue
+        assert got[k] == pytest.approx(v, rel=1e-13, abs=1e-15), k
+
+
+def test_no_sample_after_the_window_gives_none():
+    m = _accumulators()
+    m[K.M_NAFTER] = 0
+    got = metrics_from_accumulators(m, "fbadrc")
+    assert got["rmse_after"] is None and got["max_error_after"] is None and got["tau_rmse_after_x"] is None
+    assert got["rmse"] == pytest.approx(HAND["rmse"], rel=1e-13)
+
+
+@pytest.mark.parametrize("controller", ["fbadrc", "fsmc"])
+def test_diverged_run_has_no_metrics(controller):
+    m = _accumulators()
+    m[K.M_STATUS], m[K.M_TFAIL] = 1.0, 3.25
+    got = metrics_from_accumulators(m, controller)
+    assert got["status"] == "diverged" and got["t_fail"] == 3.25
+    assert all(got[k] is None for k in METRIC_KEYS)
+    assert all(got[k] is None for k in TAU_KEYS) if controller == "fbadrc" else not set(TAU_KEYS) & set(got)
