@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from _reference_loop import World, reference_loop
 from _scenarios import catchup, paper, rest_to_rest
 from wmr_adrc.analysis import metrics_from_series
 from wmr_adrc.controllers.laws import (
@@ -118,13 +119,39 @@ def test_reference_starting_at_rest_is_tracked(singularity, controller, limited)
     assert r.metrics["rmse"] < 5e-3 and r.metrics["final_error"] < 1e-4
 
 
-def test_fsmc_from_rest_stays_bounded():
-    # sign() chatters at v ~ 0: w is bounded by the regularisation |q| / v_min, never NaN
-    for singularity in ("floor", "damped"):
-        r = simulate(rest_to_rest(gains={"singularity": singularity}), "fsmc")
-        se = r.series
-        assert r.metrics["status"] == "ok" and all(np.all(np.isfinite(v)) for v in se.values())
-        assert np.max(np.abs(se["w"])) < 400.0 and r.metrics["final_error"] < 0.05
+@pytest.mark.parametrize("singularity", ["floor", "damped"])
+def test_fsmc_from_rest_stays_bounded(singularity):
+    """sign() chatters at v ~ 0: w is bounded by the regularisation of B_r^-1, never NaN.
+
+    The run is checked sample by sample against the loop written again in numpy
+    (``_reference_loop.py``: (57)-(59), (16) regularised, RK4 of (24)+(13)), and w against
+    the bound of the regularised inverse: ``|u2| = |q| / max(|v|, v_min) <= |nu| / v_min``
+    (floor) and ``|q| |v| / (v^2 + v_min^2) <= |nu| / (2 v_min)`` (damped), with the
+    requested nu of that loop.
+    """
+    s = rest_to_rest(gains={"singularity": singularity})
+    g = s.gains
+    c = [0.0, 0.0, 3e-2, -2e-3]  # the reference of rest_to_rest: x = 2 c(t), y = c(t)
+    world = World(ref={"x": [2 * x for x in c], "y": c}, T=s.sample_time, dt=s.dt, duration=s.duration,
+                  after=s.metrics.after, r=s.robot.wheel_radius, b=s.robot.half_track,
+                  gamma_c=g.controller_bandwidth, damping=g.damping, w_o=g.observer_bandwidth, beta=g.smc_beta,
+                  k=g.smc_k, boundary=g.smc_boundary, v_min=g.v_min, singularity=singularity)  # fmt: skip
+    want, wm = reference_loop(world, {}, "fsmc")
+    r = simulate(s, "fsmc")
+    se = r.series
+    assert r.metrics["status"] == "ok" and all(np.all(np.isfinite(v)) for v in se.values())
+    for col in ("x", "y", "theta", "v"):
+        np.testing.assert_allclose(se[col], want[col], rtol=0, atol=1e-9, err_msg=col)
+    np.testing.assert_allclose(se["w"], want["u2"], rtol=0, atol=1e-6)  # |w| reaches ~290 rad/s
+    assert r.metrics["final_error"] == pytest.approx(wm["final_error"], rel=0, abs=1e-9)
+    assert r.metrics["max_error_after"] == pytest.approx(wm["max_error_after"], rel=0, abs=1e-9)
+    nu = np.hypot(want["nu1_req"], want["nu2_req"])
+    bound = nu / g.v_min if singularity == "floor" else nu / (2 * g.v_min)
+    assert np.all(np.abs(se["w"]) <= bound * (1 + 1e-12))
+    # and it is nearly reached: where |v| < v_min (floor) or |v| ~ v_min (damped) the chattering
+    # switch points nu across the heading, so |q| ~ |nu|
+    near = np.abs(se["v"]) < g.v_min if singularity == "floor" else np.abs(np.abs(se["v"]) / g.v_min - 1) < 0.2
+    assert near.any() and np.max(np.abs(se["w"][near]) / bound[near]) > 0.9
 
 
 @pytest.mark.parametrize(

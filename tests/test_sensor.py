@@ -31,9 +31,11 @@ def test_noise_statistics_and_truth_in_the_metrics():
     se = r.series
     dx, dy, dth = se["x_meas"] - se["x"], se["y_meas"] - se["y"], se["theta_meas"] - se["theta"]
     n = len(dx)
+    # n independent N(0, sd^2) draws: the sample std has standard error sd / sqrt(2 (n - 1)) and
+    # the sample mean sd / sqrt(n); 5 standard errors (a false alarm once in ~2e6 seeds)
     for d, sd in ((dx, 0.01), (dy, 0.01), (dth, math.radians(1.0))):
-        assert abs(np.std(d) / sd - 1) < 5 / math.sqrt(2 * n) * 3  # std of a sample std ~ sd / sqrt(2n)
-        assert abs(np.mean(d)) < 4 * sd / math.sqrt(n)
+        assert abs(np.std(d, ddof=1) / sd - 1) < 5 / math.sqrt(2 * (n - 1))
+        assert abs(np.mean(d)) < 5 * sd / math.sqrt(n)
     # the noise is exactly the seeded draw, and the metrics use the true pose
     z = sensor_noise(s)
     np.testing.assert_allclose(dx, z[:n, 0], atol=1e-12)
