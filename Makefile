@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench mutation clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -27,6 +27,12 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_planner.py
 	$(BIN)/python benchmarks/bench_batch.py --variants 10000 --loop 100
 	$(BIN)/python benchmarks/bench_realtime.py
+
+# Mutation check of the equations' modules (mutation/config.toml; not in CI: ~1-2 hours on
+# one core). Resumes an interrupted run; MUTATION_ARGS="--module laws" or "--limit 20" for a part.
+mutation: $(STAMP)
+	$(BIN)/python -c "import cosmic_ray" 2>/dev/null || $(BIN)/python -m pip install --quiet -e ".[dev,mutation]"
+	nice -n 10 $(BIN)/python mutation/run.py $(MUTATION_ARGS)
 
 clean:
 	rm -rf out build .pytest_cache
