@@ -15,7 +15,7 @@ over. Exit status 1 when a mutant that is not listed as equivalent survives.
 Usage::
 
     python mutation/run.py                      # every module of the config
-    python mutation/run.py --module laws        # modules whose path contains "laws"
+    python mutation/run.py --module laws        # entries named "laws" or whose path contains it
     python mutation/run.py --limit 20           # at most 20 new mutants per module (a sample)
     python mutation/run.py --report             # print the last results only
 """
@@ -45,6 +45,7 @@ class Equivalent:
     line: str  # the source line, stripped
     col: int | None
     reason: str
+    mutant: str | None = None  # the mutated line, stripped: tells apart mutants at one token (+1 / -1)
 
     def matches(self, module: str, operator: str, line: str, col: int) -> bool:
         return (
@@ -53,6 +54,24 @@ class Equivalent:
             and self.line == line
             and (self.col is None or self.col == col)
         )
+
+
+def find_equivalent(eqs: list[Equivalent], module: str, m, lines: list[str]) -> Equivalent | None:
+    """The entry of equivalent.toml that describes mutation ``m`` of ``module``, if any."""
+    text, col = _line_of(lines, m)
+    hits = [e for e in eqs if e.matches(module, m.operator_name, text, col)]
+    for e in hits:
+        if e.mutant is None:
+            return e
+    if hits:
+        import cosmic_ray.plugins
+        from cosmic_ray.mutating import mutate_code
+
+        op = cosmic_ray.plugins.get_operator(m.operator_name)(**(m.operator_args or {}))
+        mutated = mutate_code("\n".join(lines) + "\n", op, m.occurrence)
+        new = mutated.splitlines()[m.start_pos[0] - 1].strip() if mutated else None
+        return next((e for e in hits if e.mutant.strip() == new), None)
+    return None
 
 
 def load_config(path: Path):
@@ -64,7 +83,8 @@ def load_config(path: Path):
         for e in tomllib.loads(eq_path.read_text()).get("equivalent", []):
             if not e.get("reason", "").strip():
                 raise SystemExit(f"{eq_path}: an equivalent mutant needs a reason: {e}")
-            eqs.append(Equivalent(e["module"], e["operator"], e["line"].strip(), e.get("col"), e["reason"]))
+            line = e["line"].strip()
+            eqs.append(Equivalent(e["module"], e["operator"], line, e.get("col"), e["reason"], e.get("mutant")))
     return check, cfg.get("module", []), eqs
 
 
@@ -72,6 +92,10 @@ def _line_of(source_lines: list[str], mutation) -> tuple[str, int]:
     line_no, col = mutation.start_pos
     line = source_lines[line_no - 1]
     return line.strip(), col - (len(line) - len(line.lstrip()))
+
+
+def _label(module: dict) -> str:
+    return f"{module['path']} [{module['name']}]" if module.get("name") else module["path"]
 
 
 def _order(item):
@@ -97,7 +121,7 @@ def _fingerprints(module: dict, check: dict) -> tuple[str, str]:
 
 
 def _session_paths(module: dict) -> tuple[Path, Path]:
-    slug = module["path"].replace("/", "_").removesuffix(".py")
+    slug = module.get("name") or module["path"].replace("/", "_").removesuffix(".py")
     return SESSIONS / f"{slug}.sqlite", SESSIONS / f"{slug}.json"
 
 
@@ -152,10 +176,8 @@ def _forget_stale_equivalents(db_path: Path, module: dict, lines: list[str], eqs
         stale = []
         for item, res in db.completed_work_items:
             (m,) = item.mutations
-            if (res.output or "").startswith("equivalent:"):
-                text, col = _line_of(lines, m)
-                if not any(e.matches(module["path"], m.operator_name, text, col) for e in eqs):
-                    stale.append(item.job_id)
+            if (res.output or "").startswith("equivalent:") and find_equivalent(eqs, module["path"], m, lines) is None:
+                stale.append(item.job_id)
     with sqlite3.connect(db_path) as con:
         con.executemany("DELETE FROM work_results WHERE job_id = ?", [(i,) for i in stale])
 
@@ -192,8 +214,7 @@ def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | No
         todo = []
         for item in pending:
             (m,) = item.mutations
-            text, col = _line_of(lines, m)
-            eq = next((e for e in eqs if e.matches(module["path"], m.operator_name, text, col)), None)
+            eq = find_equivalent(eqs, module["path"], m, lines)
             if eq is not None:
                 why = WorkResult(output=f"equivalent: {eq.reason}", worker_outcome=WorkerOutcome.SKIPPED)
                 db.set_result(item.job_id, why)
@@ -203,7 +224,7 @@ def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | No
             todo = todo[:limit]
         if not todo:
             return
-        print(f"{module['path']}: {len(todo)} mutants to run; tests: {' '.join(module['tests'])}", flush=True)
+        print(f"{_label(module)}: {len(todo)} mutants to run; tests: {' '.join(module['tests'])}", flush=True)
         baseline(module, timeout)
         t_module = time.monotonic()
         try:
@@ -225,12 +246,12 @@ def report(modules: list[dict], eqs: list[Equivalent]) -> int:
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome
 
-    killed = survived = equivalent = pending = 0
+    killed = survived = equivalent = pending = bad = 0
     survivors = []
     for module in modules:
         db_path, _ = _session_paths(module)
         if not db_path.exists():
-            print(f"{module['path']}: not run yet")
+            print(f"{_label(module)}: not run yet")
             continue
         lines = (ROOT / module["path"]).read_text().splitlines()
         k = s = e = 0
@@ -241,11 +262,11 @@ def report(modules: list[dict], eqs: list[Equivalent]) -> int:
                 if result.worker_outcome == WorkerOutcome.SKIPPED:
                     e += (result.output or "").startswith("equivalent:")
                     continue
-                if result.worker_outcome != WorkerOutcome.NORMAL:
-                    k += 1  # an abnormal mutant (no code, an exception) cannot pass the tests
+                if result.worker_outcome != WorkerOutcome.NORMAL or result.test_outcome == TestOutcome.INCOMPETENT:
+                    bad += 1  # no mutant could be made, or the tool failed: not a test result
                     continue
-                text, col = _line_of(lines, m)
-                eq = next((q for q in eqs if q.matches(module["path"], m.operator_name, text, col)), None)
+                survived_ = result.test_outcome == TestOutcome.SURVIVED
+                eq = find_equivalent(eqs, module["path"], m, lines) if survived_ else None
                 if result.test_outcome == TestOutcome.SURVIVED and eq is None:
                     s += 1
                     survivors.append((module["path"], m, result.diff))
@@ -253,7 +274,7 @@ def report(modules: list[dict], eqs: list[Equivalent]) -> int:
                     e += 1
                 else:
                     k += 1
-        print(f"{module['path']}: {k} killed, {s} survived, {e} equivalent, {p} not run")
+        print(f"{_label(module)}: {k} killed, {s} survived, {e} equivalent, {p} not run")
         killed, survived, equivalent, pending = killed + k, survived + s, equivalent + e, pending + p
     for path, m, diff in survivors:
         print(f"\nSURVIVED {path}:{m.start_pos[0]} {m.operator_name} in {m.definition_name}")
@@ -262,7 +283,8 @@ def report(modules: list[dict], eqs: list[Equivalent]) -> int:
     run = killed + survived
     score = f"{100.0 * killed / run:.1f} %" if run else "n/a"
     print(f"\nmutation score {score}: {killed} killed / {run} mutants run "
-          f"({survived} survived, {equivalent} equivalent excluded, {pending} not run)")  # fmt: skip
+          f"({survived} survived, {equivalent} equivalent excluded, {pending} not run, "
+          f"{bad} not testable)")  # fmt: skip
     return 1 if survived else 0
 
 
@@ -276,7 +298,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     check, modules, eqs = load_config(args.config)
     if args.module:
-        modules = [m for m in modules if any(s in m["path"] for s in args.module)]
+        modules = [m for m in modules if any(s in m["path"] or s == m.get("name") for s in args.module)]
     # a SIGTERM unwinds like Ctrl-C, so the mutated file is restored
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     t0 = time.monotonic()
