@@ -49,7 +49,7 @@ def test_cli_dask_resume(cluster, tmp_path, capsys):
     for f in sorted((out / "runs").glob("chunk-*.parquet"))[::2]:
         f.unlink()  # as if the study had been interrupted
     f = tmp_path / "study.toml"
-    from wmr_adrc.scenario.config import to_toml
+    from wmr_adrc.scenario import to_toml
 
     f.write_text(to_toml({k: v for k, v in STUDY.items() if k != "param"}) + "".join(
         "\n[[param]]\n" + to_toml(p) for p in STUDY["param"]))  # fmt: skip

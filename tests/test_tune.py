@@ -11,8 +11,7 @@ from analysis_scenarios import no_slip
 from wmr_adrc.analysis.tuning import TuningPoint, recommend, tune, tuned_scenario
 from wmr_adrc.cli.main import main
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.scenario import load_scenario
-from wmr_adrc.scenario.config import to_toml
+from wmr_adrc.scenario import load_scenario, to_toml
 from wmr_adrc.simulation import simulate
 
 W_GRID = [2.0, 4.0, 6.0, 9.0, 13.0, 19.0, 28.0, 40.0, 60.0, 90.0]

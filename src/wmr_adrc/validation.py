@@ -1,11 +1,39 @@
-"""The one number check behind every configuration key and parameter object."""
+"""Checks behind every configuration key and settings object.
+
+Settings are frozen dataclasses validated on construction by pydantic (its Rust core
+checks types and bounds declared on the fields); :func:`settings` turns pydantic's
+errors into the project's one-line :class:`~wmr_adrc.errors.ConfigError` naming the key
+as it is written in a scenario file (``gains.controller_bandwidth: must be > 0, got -2``),
+so a settings object built in code and one read from TOML fail with the same message.
+
+:func:`number` is the one check for a lone number outside a settings object.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import numbers
+import types
+import typing
+from typing import Annotated, Any
+
+import pydantic
+from pydantic import BeforeValidator, ConfigDict, Field
+from pydantic.dataclasses import dataclass as _pydantic_dataclass
 
 from wmr_adrc.errors import ConfigError
+
+#: Strict types (no string -> number, no bool -> number or int -> bool coercion), finite
+#: floats only, unknown keywords refused; any Python object may be a field (references).
+SETTINGS_CONFIG = ConfigDict(strict=True, allow_inf_nan=False, extra="forbid", arbitrary_types_allowed=True)
+
+# field types: a finite float with bounds, a whole number, a list of numbers (TOML lists)
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Count = Annotated[int, Field(ge=0)]
+Numbers = Annotated[tuple[float, ...], Field(strict=False)]  # a list or tuple of (strict) floats
 
 
 def number(key: str, value, *, positive=False, nonneg=False) -> float:
@@ -23,3 +51,161 @@ def number(key: str, value, *, positive=False, nonneg=False) -> float:
     if nonneg and x < 0:
         raise ConfigError(f"{key}: must be >= 0, got {value!r}")
     return x
+
+
+def _field_type(cls, name: str):
+    """The type of field ``name`` of ``cls``, Annotated and Optional unwrapped."""
+    tp = typing.get_type_hints(cls, include_extras=True).get(name) if cls is not None else None
+    while True:
+        if typing.get_origin(tp) is Annotated:
+            tp = typing.get_args(tp)[0]
+        elif typing.get_origin(tp) in (typing.Union, types.UnionType):
+            tp = next(a for a in typing.get_args(tp) if a is not type(None))
+        elif typing.get_origin(tp) is tuple:
+            tp = typing.get_args(tp)[0]
+        else:
+            return tp
+
+
+def _choices(cls, name: str) -> tuple | None:
+    """The allowed values of a ``Literal`` field (or tuple of them), if it is one."""
+    tp = _field_type(cls, name)
+    return typing.get_args(tp) if typing.get_origin(tp) is typing.Literal else None
+
+
+def _message(err: dict, cls) -> str:
+    """One pydantic error as the project's phrase (without the key)."""
+    kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
+    names = [str(p) for p in err["loc"] if not isinstance(p, int)]
+    field_name = names[-1] if names else ""
+    got = f", got {value!r}"
+    for bound, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+        if bound in ctx and kind.startswith(("greater", "less")):
+            return f"must be {op} {ctx[bound]:g}{got}"
+    if kind in ("float_type", "float_parsing"):
+        return f"must be a number{got}"
+    if kind == "finite_number":
+        return f"must be finite{got}"
+    if kind in ("int_type", "int_parsing", "int_from_float"):
+        return f"must be a whole number{got}"
+    if kind == "bool_type":
+        return f"must be true or false{got}"
+    if kind == "string_type":
+        return f"must be a string{got}"
+    if kind in ("tuple_type", "list_type"):
+        return f"must be a list{got}"
+    if kind == "literal_error":
+        choices = _choices(cls, field_name)
+        allowed = ", ".join(map(str, choices)) if choices else ctx.get("expected", "")
+        return f"must be one of {allowed}{got}"
+    if kind in ("dataclass_type", "dataclass_exact_type", "is_instance_of", "model_type"):
+        tp = _field_type(cls, field_name)
+        if isinstance(tp, type) and hasattr(tp, "__section__"):
+            return f"must be a table or a wmr_adrc.{tp.__name__}{got}"
+        return f"must be a wmr_adrc.{getattr(tp, '__name__', 'settings object')}{got}"
+    if kind == "missing_argument" or kind == "missing":
+        return "missing"
+    if kind in ("unexpected_keyword_argument", "extra_forbidden"):
+        allowed = sorted(f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")) if cls else []
+        return f"unknown key (allowed: {', '.join(allowed)})"
+    return err["msg"] + got
+
+
+def config_error(exc: pydantic.ValidationError, section: str, cls) -> Exception:
+    """The first error of a pydantic ``ValidationError`` as a one-line ConfigError.
+
+    A :class:`ConfigError` raised by a ``__post_init__`` (cross-field checks) is passed
+    on as it is; the key is ``section.field`` (nested settings extend it by their field).
+    """
+    err = exc.errors(include_url=False)[0]
+    inner = (err.get("ctx") or {}).get("error")
+    if isinstance(inner, ConfigError):
+        return inner
+    loc = [str(p) for p in err["loc"] if not isinstance(p, int)]
+    where_cls = cls
+    for part in loc[:-1]:  # the class that owns the failing field, for its choices and keys
+        hint = typing.get_type_hints(where_cls).get(part) if where_cls is not None else None
+        where_cls = hint if dataclasses.is_dataclass(hint) else None
+    if where_cls is None or not dataclasses.is_dataclass(where_cls):
+        where_cls = None
+    keys = [_toml_name(cls, loc[0])] + loc[1:] if loc else []
+    key = ".".join(([section] if section else []) + keys) or section or cls.__name__
+    return ConfigError(f"{key}: {_message(err, where_cls)}")
+
+
+def _toml_name(cls, field_name: str) -> str:
+    """A field's key as written in a scenario file (``disturbance_x`` -> ``disturbance.x``)."""
+    names = getattr(cls, "__toml_names__", {})
+    return names.get(field_name, field_name)
+
+
+_T = typing.TypeVar("_T")
+
+
+def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
+    """Class decorator: a frozen, self-validating settings dataclass for TOML section ``section``.
+
+    The constructor's keywords are the section's TOML keys; a bad value raises
+    :class:`ConfigError` naming ``section.key``. ``__post_init__`` may add cross-field
+    checks (raise ConfigError there). ``dataclasses.replace`` validates again.
+    """
+
+    def wrap(cls: type[_T]) -> type[_T]:
+        _tables_to_settings(cls)
+        pcls = _pydantic_dataclass(frozen=True, config=SETTINGS_CONFIG)(cls)
+        init = pcls.__init__
+
+        @functools.wraps(init)
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            try:
+                init(self, *args, **kwargs)
+            except pydantic.ValidationError as exc:
+                raise config_error(exc, section, pcls) from None
+
+        pcls.__init__ = __init__  # type: ignore[method-assign]
+        pcls.__section__ = section  # type: ignore[attr-defined]
+        return pcls
+
+    return wrap
+
+
+def _tables_to_settings(cls) -> None:
+    """Let a field typed with a settings class also take its TOML table (a dict of its keys)."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    for name in list(cls.__dict__.get("__annotations__", {})):
+        tp = hints[name]
+        if isinstance(tp, type) and hasattr(tp, "__section__"):
+            cls.__annotations__[name] = Annotated[tp, BeforeValidator(functools.partial(_from_table, tp))]
+
+
+def _from_table(cls, value):
+    return cls(**value) if isinstance(value, dict) else value
+
+
+def check_keys(prefix: str, d: dict, allowed) -> None:
+    """Refuse a key of table ``d`` not in ``allowed``, naming it as ``prefix.key``."""
+    for k in d:
+        if k not in allowed:
+            where = f"{prefix}.{k}" if prefix else k
+            raise ConfigError(f"{where}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def table(key: str, value) -> dict:
+    """``value`` if it is a TOML table (dict), else a ConfigError naming ``key``."""
+    if not isinstance(value, dict):
+        raise ConfigError(f"{key}: must be a table, got {value!r}")
+    return value
+
+
+__all__ = [
+    "Count",
+    "NonNegative",
+    "Numbers",
+    "Positive",
+    "SETTINGS_CONFIG",
+    "check_keys",
+    "config_error",
+    "number",
+    "settings",
+    "table",
+]

@@ -44,7 +44,7 @@ from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumu
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.scenario.config import scenario_to_dict
+from wmr_adrc.settings import scenario_to_dict
 from wmr_adrc.simulation import kernel as K
 
 METRIC_COLUMNS = (*METRIC_KEYS, *TAU_KEYS)

@@ -57,7 +57,9 @@ import numpy as np
 from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.scenario.config import BUILTIN, number, read_toml, scenario_from_dict, scenario_to_dict
+from wmr_adrc.scenario.io import BUILTIN, read_toml, scenario_from_dict
+from wmr_adrc.settings import scenario_to_dict
+from wmr_adrc.validation import number
 
 BUILTIN_STUDIES = ("paper-robustness",)
 KINDS = ("values", "range", "uniform", "normal")

@@ -29,7 +29,7 @@ import numpy as np
 
 from wmr_adrc.batch.study import BUILD_LOCK, REFERENCE_KEYS, apply_overrides, base_scenario, touches_reference
 from wmr_adrc.errors import WmrAdrcError
-from wmr_adrc.scenario.config import scenario_from_dict
+from wmr_adrc.scenario.io import scenario_from_dict
 from wmr_adrc.simulation.setup import (
     ObserverArrays,
     check_start_speed,
@@ -42,14 +42,24 @@ from wmr_adrc.simulation.setup import (
     sensor_noise,
     sim_params,
 )
+from wmr_adrc.trajectories import Reference
 
 
-class _StartMemo:
+class _StartMemo(Reference):
     """A reference whose scalar-time evaluations (those of ``initial_condition``) are memoised."""
 
     def __init__(self, ref):
         self._ref = ref
         self._memo: dict = {}
+        self.duration = ref.duration
+        self.defined_beyond_duration = ref.defined_beyond_duration
+        self.config = ref.config
+
+    def _derivatives(self, t):
+        return self._ref._derivatives(t)
+
+    def to_config(self):
+        return self._ref.to_config()
 
     def derivatives(self, t, order: int = 3):
         if np.ndim(t) != 0:

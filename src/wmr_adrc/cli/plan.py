@@ -38,7 +38,7 @@ def load_problem(file: str):
 
     if file == "paper":
         return paper_problem(), PlannerOptions(), "paper"
-    from wmr_adrc.scenario.config import read_toml  # the one TOML reader (one-line errors)
+    from wmr_adrc.scenario.io import read_toml  # the one TOML reader (one-line errors)
 
     path = pathlib.Path(file)
     data = read_toml(path)

@@ -101,10 +101,11 @@ def save_figures(results: dict, scenario, out: Path) -> list[Path]:
     out = Path(out)
     paths = []
     problem = None
-    if scenario.reference_table.get("kind") == "optimal":
+    ref_table = scenario.reference.to_config() or {}
+    if ref_table.get("kind") == "optimal":
         from wmr_adrc.trajectories.optimal import problem_from_config
 
-        table = {k: v for k, v in scenario.reference_table.items() if k != "file"}
+        table = {k: v for k, v in ref_table.items() if k != "file"}
         problem, _ = problem_from_config(table, scenario.duration, scenario.robot)
     figs = [("tracking.png", plot_tracking(results, problem))]
     if "fbadrc" in results and len(results["fbadrc"].series.get("t", [])):

@@ -29,6 +29,7 @@ the state back and is treated as bad input.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from typing import NamedTuple
@@ -245,14 +246,9 @@ def reference_table(scenario) -> np.ndarray:
 
 
 def _with_observer(scenario, form, half_gain):
-    from wmr_adrc.scenario.config import scenario_from_dict
-
-    d = scenario.to_dict()
-    if form is not None:
-        d["observer"]["form"] = form
-    if half_gain is not None:
-        d["observer"]["half_gain"] = half_gain
-    return scenario_from_dict(d, scenario.base_dir)
+    """The scenario with ``observer.form`` / ``observer.half_gain`` overridden (validated again)."""
+    changes = {k: v for k, v in (("form", form), ("half_gain", half_gain)) if v is not None}
+    return scenario.replace(observer=dataclasses.replace(scenario.observer, **changes))
 
 
 _FAST = frozenset((float, int, np.float64))

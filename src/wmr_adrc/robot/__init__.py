@@ -8,13 +8,15 @@ from wmr_adrc.robot.kinematics import (
     uncertain_velocity,
     wheels_to_body,
 )
-from wmr_adrc.robot.params import RobotParams, SlipParams
+from wmr_adrc.robot.params import Robot, RobotParams, Slip, SlipParams
 from wmr_adrc.robot.signals import WIND_60, Signal
 
 __all__ = [
     "WIND_60",
+    "Robot",
     "RobotParams",
     "Signal",
+    "Slip",
     "SlipParams",
     "body_to_wheels",
     "flat_acceleration",

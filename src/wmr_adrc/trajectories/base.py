@@ -9,6 +9,7 @@ once for every implementation.
 from __future__ import annotations
 
 import abc
+import json
 
 import numpy as np
 
@@ -21,14 +22,52 @@ class Reference(abc.ABC):
     Subclasses implement :meth:`_derivatives`; users call :meth:`derivatives` or the
     convenience methods. Times are seconds; positions metres.
 
+    The contract for a reference of your own (it then runs through ``simulate``,
+    ``Scenario.replace``, ``RealtimeController`` and the batch engine like a built-in):
+
+    - set ``self.duration`` [s] (> 0): the interval ``[0, duration]`` it is meant for;
+    - implement ``_derivatives(t)``: ``t`` is a 1-D float array of finite times [s]
+      (already checked); return an array of shape ``(4, 2, t.size)``: derivative order
+      0..3 [m / s^k], axis (x, y), time. Order 3 is used by analysis only; return a
+      correct one, or zeros if you never analyse the reference;
+    - set the class attribute ``defined_beyond_duration = True`` if the formula holds
+      for every t (a scenario may then run longer than ``duration``);
+    - optionally return the ``[reference]`` TOML table that rebuilds it from
+      :meth:`to_config`, so ``scenario_to_toml`` can write it (else it is refused).
+
+    The speed along the reference (11) must stay away from 0: B_r (15) is singular there.
+
     Attributes
     ----------
     duration : float
         Length [s] of the interval ``[0, duration]`` on which the reference is defined
         (evaluation outside it extrapolates the formula; see each subclass).
+    defined_beyond_duration : bool
+        Whether the formula holds past ``duration`` (polynomials, circles) or would be
+        an extrapolated end piece (Hermite, B-spline).
     """
 
     duration: float
+    defined_beyond_duration: bool = False
+    #: the ``[reference]`` table this reference was built from, when read from a file
+    config: dict | None = None
+
+    def to_config(self) -> dict | None:
+        """The ``[reference]`` TOML table that rebuilds this reference, or None if it has none."""
+        return None if self.config is None else dict(self.config)
+
+    def _identity(self):
+        cfg = self.to_config()
+        return (type(self).__name__, json.dumps(cfg, sort_keys=True, default=repr)) if cfg else id(self)
+
+    def __eq__(self, other):
+        """Equal when of one class with the same TOML form (else only to itself)."""
+        if not isinstance(other, Reference):
+            return NotImplemented
+        return self is other or self._identity() == other._identity()
+
+    def __hash__(self):
+        return hash(self._identity())
 
     @abc.abstractmethod
     def _derivatives(self, t: np.ndarray) -> np.ndarray:

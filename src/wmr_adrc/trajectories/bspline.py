@@ -52,7 +52,7 @@ def clamped_knots(duration: float, intervals: int, degree: int) -> np.ndarray:
     return np.concatenate([np.zeros(degree), inner, np.full(degree, float(duration))])
 
 
-class SplineReference(Reference):
+class BSplineReference(Reference):
     """Flat-output reference ``(x_d, y_d)`` given by two B-splines on common knots.
 
     Parameters
@@ -72,7 +72,7 @@ class SplineReference(Reference):
 
     Examples
     --------
-    >>> ref = SplineReference(clamped_knots(1.0, 1, 3), [[0, 1, 2, 3], [0, 0, 0, 0]], 3)
+    >>> ref = BSplineReference(clamped_knots(1.0, 1, 3), [[0, 1, 2, 3], [0, 0, 0, 0]], 3)
     >>> float(ref.derivatives(0.5, 1)[1, 0, 0])  # x' = 3 m/s everywhere
     3.0
     """
@@ -119,6 +119,14 @@ class SplineReference(Reference):
                 out[m] = spl(t).T
         return out
 
+    def to_config(self) -> dict:
+        """The ``[reference]`` table: the one it was read from, else the spline inline (``kind = "spline"``)."""
+        if self.config is not None:
+            return dict(self.config)
+        d = self.to_dict()
+        return {"kind": "spline", "degree": d["degree"], "duration": d["duration"], "knots": d["knots"],
+                "coefficients": d["coefficients"]}  # fmt: skip
+
     # -- file I/O ----------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The JSON-ready description (see the module docstring)."""
@@ -132,7 +140,7 @@ class SplineReference(Reference):
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> SplineReference:
+    def from_dict(cls, data: dict) -> BSplineReference:
         """Inverse of :meth:`to_dict`; raises :class:`TrajectoryError` on a malformed dict."""
         if not isinstance(data, dict):
             raise TrajectoryError("spline: file must hold a JSON object")
@@ -155,7 +163,7 @@ class SplineReference(Reference):
         return path
 
     @classmethod
-    def load(cls, path) -> SplineReference:
+    def load(cls, path) -> BSplineReference:
         """Read a spline written by :meth:`save`."""
         path = pathlib.Path(path)
         try:
@@ -168,7 +176,7 @@ class SplineReference(Reference):
 
     def __repr__(self):
         n = self.coefficients.shape[1]
-        return f"SplineReference(degree={self.degree}, coefficients={n}, duration={self.duration})"
+        return f"BSplineReference(degree={self.degree}, coefficients={n}, duration={self.duration})"
 
 
 def basis_matrices(knots: np.ndarray, degree: int, tau, orders=(0, 1, 2)) -> list[np.ndarray]:
@@ -194,3 +202,7 @@ def basis_matrices(knots: np.ndarray, degree: int, tau, orders=(0, 1, 2)) -> lis
     eye = BSpline(knots, np.eye(n), degree, extrapolate=True)
     tau = np.asarray(tau, dtype=float)
     return [(eye if m == 0 else eye.derivative(m))(tau) for m in orders]
+
+
+#: former name
+SplineReference = BSplineReference

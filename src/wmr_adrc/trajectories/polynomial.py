@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
 
 
-class PolynomialReference(Reference):
+class Polynomial(Reference):
     """``x_d(t) = sum_k cx[k] t^k``, ``y_d(t) = sum_k cy[k] t^k`` (ascending powers).
 
     Defined for all t (the formula is evaluated as is, also beyond ``duration``).
@@ -36,6 +38,20 @@ class PolynomialReference(Reference):
         # derivative coefficient tables, ascending powers, orders 0..3
         self._polys = [[np.polynomial.Polynomial(c).deriv(k) for k in range(4)] for c in (cx, cy)]
 
+    defined_beyond_duration = True
+
+    @classmethod
+    def line(cls, start, velocity, duration: float = 10.0) -> Polynomial:
+        """A straight line at constant velocity: ``p(t) = start + velocity t`` [m, m/s]."""
+        (x0, y0), (vx, vy) = start, velocity
+        return cls([x0, vx], [y0, vy], duration)
+
+    def to_config(self) -> dict:
+        if self.config is not None:
+            return dict(self.config)
+        cx, cy = self.coefficients
+        return {"kind": "polynomial", "x": cx.tolist(), "y": cy.tolist(), "duration": self.duration}
+
     def _derivatives(self, t):
         out = np.empty((4, 2, t.size))
         for i in range(2):
@@ -45,10 +61,10 @@ class PolynomialReference(Reference):
 
     def __repr__(self):
         cx, cy = self.coefficients
-        return f"PolynomialReference(cx={cx.tolist()}, cy={cy.tolist()}, duration={self.duration})"
+        return f"Polynomial(cx={cx.tolist()}, cy={cy.tolist()}, duration={self.duration})"
 
 
-def hermite_reference(start, goal, start_speed: float, goal_speed: float, duration: float) -> PolynomialReference:
+class Hermite(Polynomial):
     """Cubic Hermite between two poses with given boundary speeds.
 
     The flat outputs go from ``(x0, y0)`` to ``(x1, y1)`` in ``duration`` seconds with
@@ -63,21 +79,56 @@ def hermite_reference(start, goal, start_speed: float, goal_speed: float, durati
     start_speed, goal_speed : float
         Boundary speeds [m/s], > 0.
     duration : float
-        [s], > 0.
+        [s], > 0. Past it the cubic would be extrapolated, so a scenario may not run longer.
+
+    Examples
+    --------
+    >>> import math
+    >>> ref = Hermite((0, 0, math.radians(45)), (3.5, 5, math.radians(-90)), 0.5, 0.5, 10.0)
+    >>> [round(float(c), 3) for c in ref(10.0)[:, 0]]
+    [3.5, 5.0]
     """
-    for name, val in (("start_speed", start_speed), ("goal_speed", goal_speed), ("duration", duration)):
-        if not (np.isfinite(val) and val > 0):
-            raise TrajectoryError(f"reference.{name}: must be > 0, got {val!r}")
-    x0, y0, th0 = (float(a) for a in start)
-    x1, y1, th1 = (float(a) for a in goal)
-    T = float(duration)
-    coeffs = []
-    for p0, p1, m0, m1 in (
-        (x0, x1, start_speed * np.cos(th0), goal_speed * np.cos(th1)),
-        (y0, y1, start_speed * np.sin(th0), goal_speed * np.sin(th1)),
-    ):
-        # p(t) = a0 + a1 t + a2 t^2 + a3 t^3 with p(0)=p0, p'(0)=m0, p(T)=p1, p'(T)=m1
-        a2 = (3 * (p1 - p0) / T - 2 * m0 - m1) / T
-        a3 = (2 * (p0 - p1) / T + m0 + m1) / T**2
-        coeffs.append([p0, m0, a2, a3])
-    return PolynomialReference(coeffs[0], coeffs[1], duration=T)
+
+    defined_beyond_duration = False
+
+    def __init__(self, start, goal, start_speed: float, goal_speed: float, duration: float = 10.0):
+        for name, val in (("start_speed", start_speed), ("goal_speed", goal_speed), ("duration", duration)):
+            if not (np.isfinite(val) and val > 0):
+                raise TrajectoryError(f"reference.{name}: must be > 0, got {val!r}")
+        x0, y0, th0 = (float(a) for a in start)
+        x1, y1, th1 = (float(a) for a in goal)
+        T = float(duration)
+        coeffs = []
+        for p0, p1, m0, m1 in (
+            (x0, x1, start_speed * np.cos(th0), goal_speed * np.cos(th1)),
+            (y0, y1, start_speed * np.sin(th0), goal_speed * np.sin(th1)),
+        ):
+            # p(t) = a0 + a1 t + a2 t^2 + a3 t^3 with p(0)=p0, p'(0)=m0, p(T)=p1, p'(T)=m1
+            a2 = (3 * (p1 - p0) / T - 2 * m0 - m1) / T
+            a3 = (2 * (p0 - p1) / T + m0 + m1) / T**2
+            coeffs.append([p0, m0, a2, a3])
+        super().__init__(coeffs[0], coeffs[1], duration=T)
+        self.start = (x0, y0, th0)
+        self.goal = (x1, y1, th1)
+        self.start_speed = float(start_speed)
+        self.goal_speed = float(goal_speed)
+
+    def to_config(self) -> dict:
+        if self.config is not None:
+            return dict(self.config)
+        pose = lambda p: [p[0], p[1], math.degrees(p[2])]  # noqa: E731
+        return {"kind": "hermite", "start": pose(self.start), "goal": pose(self.goal),
+                "start_speed": self.start_speed, "goal_speed": self.goal_speed, "duration": self.duration}  # fmt: skip
+
+    def __repr__(self):
+        return (f"Hermite(start={self.start}, goal={self.goal}, start_speed={self.start_speed}, "
+                f"goal_speed={self.goal_speed}, duration={self.duration})")  # fmt: skip
+
+
+def hermite_reference(start, goal, start_speed: float, goal_speed: float, duration: float) -> Hermite:
+    """:class:`Hermite` (former name)."""
+    return Hermite(start, goal, start_speed, goal_speed, duration)
+
+
+#: former name
+PolynomialReference = Polynomial

@@ -1,0 +1,140 @@
+"""Scenario files (TOML): reading, writing and the built-in scenarios.
+
+Loading a file is mapping its keys onto the settings constructors of
+:mod:`wmr_adrc.settings` (which check every value); the only work left here is TOML
+syntax, the ``[disturbance.x]`` / ``[reference]`` tables and file names. Errors are
+one-line :class:`~wmr_adrc.errors.ConfigError` s naming the key or the file.
+
+Top-level keys: ``name``, ``duration`` [s], ``dt`` [s] (plant RK4 step),
+``sample_time`` [s] (controller period, a whole multiple of dt, default dt),
+``controllers`` (list of ``fbtc``, ``fsmc``, ``fbadrc``). Sections: ``[robot]``,
+``[initial]``, ``[slip]``, ``[disturbance.x]``, ``[disturbance.y]``, ``[reference]``,
+``[gains]``, ``[observer]``, ``[metrics]``, ``[actuator]``, ``[sensor]``; see each
+settings class for its keys.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import tomli_w
+
+from wmr_adrc.errors import ConfigError
+from wmr_adrc.robot.params import Robot, Slip
+from wmr_adrc.scenario.references import build_reference
+from wmr_adrc.settings import (
+    Actuator,
+    Gains,
+    Initial,
+    Metrics,
+    Observer,
+    Scenario,
+    Sensor,
+    scenario_to_dict,
+    signal_from_config,
+)
+from wmr_adrc.trajectories import Reference
+from wmr_adrc.validation import check_keys, number, table
+
+BUILTIN = ("paper", "paper-hermite")
+
+#: the sections that are one settings object each, in the order they are checked
+SECTIONS = {
+    "robot": Robot,
+    "slip": Slip,
+    "initial": Initial,
+    "gains": Gains,
+    "observer": Observer,
+    "metrics": Metrics,
+    "actuator": Actuator,
+    "sensor": Sensor,
+}
+TOP_KEYS = ("name", "duration", "dt", "sample_time", "controllers", "disturbance", "reference", *SECTIONS)
+
+
+def scenario_from_dict(d: dict, base_dir: Path | str = Path("."), *, reference: Reference | None = None) -> Scenario:
+    """Validate a parsed TOML table and build the :class:`~wmr_adrc.Scenario`.
+
+    ``reference``: the already-built reference of ``d["reference"]`` (and this duration),
+    used instead of building it again (the batch engine shares one between variants).
+    """
+    d = table("scenario", d)
+    check_keys("", d, TOP_KEYS)
+    kw = {k: d[k] for k in ("name", "duration", "dt", "sample_time", "controllers") if k in d}
+    for sec, cls in SECTIONS.items():  # each checked before the (costly) reference is built
+        if sec in d:
+            kw[sec] = cls(**table(sec, d[sec]))
+    dist = table("disturbance", d.get("disturbance", {}))
+    check_keys("disturbance", dist, ("x", "y"))
+    kw["disturbance_x"] = signal_from_config("disturbance.x", dist.get("x", {}))
+    kw["disturbance_y"] = signal_from_config("disturbance.y", dist.get("y", {}))
+    if reference is None:
+        ref_table = table("reference", d.get("reference", {}))
+        if not ref_table:
+            raise ConfigError("reference: missing (a [reference] table with kind = polynomial, hermite or optimal)")
+        duration = number("duration", d.get("duration", 10.0), positive=True)
+        reference = build_reference(ref_table, duration, base_dir, kw.get("robot"))
+    return Scenario(**kw, reference=reference, base_dir=Path(base_dir))
+
+
+def builtin_path(name: str) -> Path:
+    """The file of a built-in scenario."""
+    return Path(str(resources.files("wmr_adrc.scenario") / "builtin" / f"{name}.toml"))
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """Load a built-in scenario by name (``"paper"``) or a TOML file by path.
+
+    Examples
+    --------
+    >>> load_scenario("paper-hermite").controllers
+    ('fbtc', 'fsmc', 'fbadrc')
+    """
+    data, path = read_scenario_table(source)
+    return scenario_from_dict(data, path.parent)
+
+
+def read_scenario_table(source: str | Path) -> tuple[dict, Path]:
+    """The parsed TOML table of a built-in name or file (``name`` defaulted), and its path."""
+    src = str(source)
+    if src in BUILTIN:
+        path = builtin_path(src)
+    else:
+        path = Path(src)
+        if not path.exists():
+            raise ConfigError(f"{src}: no such scenario file (built-in scenarios: {', '.join(BUILTIN)})")
+    return read_toml(path), path
+
+
+def read_toml(path: str | Path) -> dict:
+    """A TOML file as a dict, ``name`` defaulting to the file's stem; one-line ConfigError otherwise."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a TOML file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    if "name" not in data:
+        data["name"] = path.stem
+    return data
+
+
+def to_toml(d: dict) -> str:
+    """A nested dict (tables, arrays of tables, scalars, lists) as TOML text."""
+    try:
+        return tomli_w.dumps(d)
+    except TypeError as exc:
+        raise ConfigError(f"cannot write as TOML: {exc}") from None
+
+
+def scenario_to_toml(s: Scenario) -> str:
+    """The scenario as a TOML file's text; a reference with no TOML form is refused (ConfigError)."""
+    return to_toml(scenario_to_dict(s))

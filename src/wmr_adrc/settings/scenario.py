@@ -1,0 +1,329 @@
+"""A whole scenario, and the part of it the controller knows.
+
+:class:`Scenario` is the one object a simulation reads: the controller's settings
+(:class:`ControllerSettings`: robot geometry, sample time, gains, observer, actuator
+limits, reference) and the simulated world's (:class:`World`: slip, disturbances,
+sensor, initial pose, duration, RK4 step). Cross-field checks (sample time a whole
+multiple of dt, measurement period, metrics window, the observer design) run on
+construction, with the same one-line messages as loading a file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import field
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import Field
+
+from wmr_adrc.errors import ConfigError, WmrAdrcError
+from wmr_adrc.observers.extended import observer_for
+from wmr_adrc.robot.params import Robot, Slip
+from wmr_adrc.robot.signals import Signal
+from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial, Metrics, Observer, Sensor
+from wmr_adrc.trajectories.base import Reference
+from wmr_adrc.validation import Positive, check_keys, number, settings, table
+
+_DEFAULT_CONTROLLERS = ("fbtc", "fsmc", "fbadrc")
+
+
+def _whole_multiple(key: str, value: float, unit: float, unit_name: str) -> None:
+    ratio = value / unit
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(f"{key}: must be a whole multiple of {unit_name} = {unit:g}, got {value:g}")
+
+
+def check_reference(value, key: str = "reference") -> Reference:
+    """``value`` if it is a reference (a :class:`~wmr_adrc.trajectories.Reference`), else a ConfigError."""
+    if value is None:
+        raise ConfigError(f"{key}: missing (a Reference, e.g. wmr_adrc.Hermite(...), or a [reference] table)")
+    if not isinstance(value, Reference):
+        raise ConfigError(f"{key}: must be a wmr_adrc Reference (subclass of wmr_adrc.Reference), got {value!r}")
+    return value
+
+
+def check_observer(observer: Observer, bandwidth: float, sample_time: float) -> None:
+    """Design the observer (memoised) so an impossible combination fails at construction."""
+    if observer.form == "euler" and observer.kind == "resonant":
+        raise ConfigError("observer.form: 'euler' is not available for kind 'resonant'; use 'current'")
+    observer_for(observer, bandwidth, sample_time)  # refuses euler where w_o T >= 2
+
+
+@settings("")
+class ControllerSettings:
+    """What a tracking controller knows: the robot, its period, its tuning and the reference.
+
+    Parameters
+    ----------
+    reference : Reference
+        The flat-output reference ``(x_d, y_d)``.
+    robot : Robot
+    sample_time : float
+        Controller period T [s].
+    gains : Gains
+    observer : Observer
+    actuator : Actuator
+    """
+
+    reference: Any = None
+    robot: Robot = field(default_factory=Robot)
+    sample_time: Positive = 0.001
+    gains: Gains = field(default_factory=Gains)
+    observer: Observer = field(default_factory=Observer)
+    actuator: Actuator = field(default_factory=Actuator)
+
+    def __post_init__(self):
+        check_reference(self.reference)
+        check_observer(self.observer, self.gains.observer_bandwidth, self.sample_time)
+
+
+@settings("")
+class World:
+    """What the simulated world adds to the controller's knowledge: the true robot and its surroundings.
+
+    duration [s], dt [s] (RK4 step), slip (25), disturbances Delta_x, Delta_y of (24),
+    the sensor model and the true initial pose.
+    """
+
+    duration: Positive = 10.0
+    dt: Positive = 0.001
+    initial: Initial = field(default_factory=Initial)
+    slip: Slip = field(default_factory=Slip)
+    disturbance_x: Signal = field(default_factory=Signal)
+    disturbance_y: Signal = field(default_factory=Signal)
+    sensor: Sensor = field(default_factory=Sensor)
+
+    __toml_names__ = {"disturbance_x": "disturbance.x", "disturbance_y": "disturbance.y"}
+
+
+@settings("")
+class Scenario:
+    """A complete simulation scenario; keywords are the TOML keys (sections as objects or tables).
+
+    Parameters
+    ----------
+    name : str
+    duration : float
+        [s], the run covers ``[0, duration]``.
+    dt : float
+        RK4 step [s] of the plant.
+    sample_time : float, optional
+        Controller period [s], a whole multiple of ``dt`` (default ``dt``).
+    controllers : tuple of {"fbtc", "fsmc", "fbadrc"}
+        Those :func:`~wmr_adrc.simulate_all` runs.
+    robot, initial, slip, gains, observer, metrics, actuator, sensor : settings
+        The sections of the same names (objects, or dicts of their keys).
+    disturbance_x, disturbance_y : Signal
+        Delta_x(t), Delta_y(t) of (24) [m/s] (``[disturbance.x]``, ``[disturbance.y]``).
+    reference : Reference
+        The reference trajectory (required).
+    base_dir : Path
+        Directory that relative file names in the scenario are resolved against.
+
+    Examples
+    --------
+    >>> import wmr_adrc as w
+    >>> s = w.Scenario(duration=5.0, reference=w.Circle(center=(0, 0), radius=1.0, speed=0.5))
+    >>> s.n_samples, s.substeps
+    (5001, 1)
+    >>> w.Scenario(dt=1e-3, sample_time=1.5e-3, reference=s.reference)
+    Traceback (most recent call last):
+    wmr_adrc.errors.ConfigError: sample_time: must be a whole multiple of dt = 0.001, got 0.0015
+    """
+
+    name: str = "scenario"
+    duration: Positive = 10.0
+    dt: Positive = 0.001
+    sample_time: Positive | None = None
+    controllers: Annotated[tuple[ControllerName, ...], Field(strict=False)] = _DEFAULT_CONTROLLERS
+    robot: Robot = field(default_factory=Robot)
+    initial: Initial = field(default_factory=Initial)
+    slip: Slip = field(default_factory=Slip)
+    disturbance_x: Signal = field(default_factory=Signal)
+    disturbance_y: Signal = field(default_factory=Signal)
+    reference: Any = field(default=None, repr=False)
+    gains: Gains = field(default_factory=Gains)
+    observer: Observer = field(default_factory=Observer)
+    metrics: Metrics = field(default_factory=Metrics)
+    actuator: Actuator = field(default_factory=Actuator)
+    sensor: Sensor = field(default_factory=Sensor)
+    base_dir: Annotated[Path, Field(strict=False)] = field(default=Path("."), repr=False, compare=False)
+
+    __toml_names__ = {"disturbance_x": "disturbance.x", "disturbance_y": "disturbance.y"}
+
+    def __post_init__(self):
+        if self.sample_time is None:
+            object.__setattr__(self, "sample_time", self.dt)
+        _whole_multiple("sample_time", self.sample_time, self.dt, "dt")
+        if self.sample_time > self.duration:
+            raise ConfigError(f"sample_time: must not exceed duration = {self.duration:g}, got {self.sample_time:g}")
+        if not self.controllers:
+            raise ConfigError(f"controllers: must be a non-empty list of {', '.join(_DEFAULT_CONTROLLERS)}")
+        if len(set(self.controllers)) != len(self.controllers):
+            raise ConfigError(f"controllers: listed twice in {list(self.controllers)!r}")
+        for key, sig in (("disturbance.x", self.disturbance_x), ("disturbance.y", self.disturbance_y)):
+            if not isinstance(sig, Signal):
+                raise ConfigError(f"{key}: must be a wmr_adrc.Signal, got {sig!r}")
+        if self.metrics.after >= self.duration:
+            raise ConfigError(f"metrics.after: must be < duration = {self.duration:g}, got {self.metrics.after:g}")
+        if self.sensor.measurement_period is not None:
+            _whole_multiple(
+                "sensor.measurement_period", self.sensor.measurement_period, self.sample_time, "sample_time"
+            )
+        ref = check_reference(self.reference)
+        if not getattr(ref, "defined_beyond_duration", False) and ref.duration < self.duration * (1 - 1e-12):
+            # a Hermite or B-spline beyond its end would be an extrapolated end piece, not a plan
+            raise ConfigError(
+                f"reference.duration: the reference ends at {ref.duration:g} s, before the "
+                f"scenario's duration = {self.duration:g} s"
+            )
+        object.__setattr__(
+            self,
+            "_controller_settings",
+            ControllerSettings(
+                reference=ref,
+                robot=self.robot,
+                sample_time=self.sample_time,
+                gains=self.gains,
+                observer=self.observer,
+                actuator=self.actuator,
+            ),
+        )
+
+    # ---- derived
+    @property
+    def n_samples(self) -> int:
+        """Controller samples in [0, duration], both ends included."""
+        return int(round(self.duration / self.sample_time)) + 1
+
+    @property
+    def substeps(self) -> int:
+        """RK4 steps per controller sample (``sample_time / dt``, a whole number)."""
+        return int(round(self.sample_time / self.dt))
+
+    @property
+    def controller_settings(self) -> ControllerSettings:
+        """The part of the scenario a controller knows (what :class:`~wmr_adrc.RealtimeController` reads)."""
+        return self._controller_settings  # type: ignore[attr-defined]
+
+    @property
+    def world(self) -> World:
+        """The simulated world's part (what the plant reads)."""
+        return World(
+            duration=self.duration,
+            dt=self.dt,
+            initial=self.initial,
+            slip=self.slip,
+            disturbance_x=self.disturbance_x,
+            disturbance_y=self.disturbance_y,
+            sensor=self.sensor,
+        )
+
+    # ---- copies and plain data
+    def replace(self, **changes) -> Scenario:
+        """A copy with fields replaced (sections as objects or dicts of their keys), validated again."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """The scenario as a plain TOML-ready dict (see :func:`scenario_to_dict`)."""
+        return scenario_to_dict(self)
+
+
+# ------------------------------------------------------------------ plain data
+def signal_from_config(key: str, d: dict) -> Signal:
+    """A ``[disturbance.x]`` table: ``offset``, ``slope``, ``amplitude``/``frequency``/``phase`` (numbers or lists)."""
+    d = table(key, d)
+    check_keys(key, d, ("offset", "slope", "amplitude", "frequency", "phase"))
+    offset = number(f"{key}.offset", d.get("offset", 0.0))
+    slope = number(f"{key}.slope", d.get("slope", 0.0))
+    parts = {}
+    for k in ("amplitude", "frequency", "phase"):
+        v = d.get(k, 0.0)
+        parts[k] = (
+            [number(f"{key}.{k}[{i}]", x) for i, x in enumerate(v)]
+            if isinstance(v, list)
+            else [number(f"{key}.{k}", v)]
+        )
+    n = max(len(p) for p in parts.values())
+    for k, p in parts.items():
+        if len(p) == 1 and n > 1:
+            parts[k] = p * n
+        elif len(p) != n:
+            raise ConfigError(f"{key}.{k}: has {len(p)} values, the other sinusoid lists have {n}")
+    sins = tuple((a, f, ph) for a, f, ph in zip(parts["amplitude"], parts["frequency"], parts["phase"]) if a != 0.0)
+    return Signal(offset=offset, slope=slope, sinusoids=sins)
+
+
+def signal_to_config(s: Signal) -> dict:
+    """The ``[disturbance.x]`` table of a signal (inverse of :func:`signal_from_config`)."""
+    d: dict[str, Any] = {"offset": s.offset}
+    if s.slope:
+        d["slope"] = s.slope
+    if len(s.sinusoids) == 0:
+        d.update(amplitude=0.0, frequency=0.0, phase=0.0)
+    elif len(s.sinusoids) == 1:
+        a, f, p = s.sinusoids[0]
+        d.update(amplitude=a, frequency=f, phase=p)
+    else:
+        d.update(
+            amplitude=[a for a, _, _ in s.sinusoids],
+            frequency=[f for _, f, _ in s.sinusoids],
+            phase=[p for _, _, p in s.sinusoids],
+        )
+    return d
+
+
+def _plain(obj) -> dict:
+    """A settings section as a dict of its keys, unset (None) optional keys left out, lists for tuples."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if v is None:
+            continue
+        out[f.name] = list(v) if isinstance(v, tuple) else v
+    return out
+
+
+def reference_config(ref: Reference) -> dict:
+    """The ``[reference]`` table of a reference, or a ConfigError if it has no TOML form."""
+    try:
+        cfg = ref.to_config()
+    except WmrAdrcError as exc:
+        raise ConfigError(f"reference: {exc}") from None
+    if not cfg:
+        raise ConfigError(
+            f"reference: {type(ref).__name__} has no TOML form (give it a to_config() method, "
+            "or save a B-spline and refer to its file)"
+        )
+    return dict(cfg)
+
+
+def scenario_to_dict(s: Scenario) -> dict:
+    """The scenario as a plain TOML-ready dict (the inverse of loading a scenario table)."""
+    return {
+        "name": s.name,
+        "duration": s.duration,
+        "dt": s.dt,
+        "sample_time": s.sample_time,
+        "controllers": list(s.controllers),
+        "robot": _plain(s.robot),
+        "initial": _plain(s.initial),
+        "slip": _plain(s.slip),
+        "disturbance": {"x": signal_to_config(s.disturbance_x), "y": signal_to_config(s.disturbance_y)},
+        "reference": reference_config(s.reference),
+        "gains": _plain(s.gains),
+        "observer": _plain(s.observer),
+        "metrics": _plain(s.metrics),
+        "actuator": _plain(s.actuator),
+        "sensor": _plain(s.sensor),
+    }
+
+
+def start_speed_bound(actuator: Actuator, robot: Robot) -> float:
+    """The largest |v| [m/s] the actuator limits hold: min(max_v, r max_wheel_speed)."""
+    return min(
+        math.inf if actuator.max_v is None else actuator.max_v,
+        math.inf if actuator.max_wheel_speed is None else actuator.max_wheel_speed * robot.wheel_radius,
+    )

@@ -1,0 +1,174 @@
+"""The sections of a scenario, as frozen settings that check themselves.
+
+Each class is one TOML section; its constructor keywords are the section's keys, and a
+bad value raises :class:`~wmr_adrc.errors.ConfigError` naming ``section.key`` exactly as
+loading the file would.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Annotated, Literal
+
+from pydantic import BeforeValidator
+
+from wmr_adrc.controllers.laws import CONTROLLER_KINDS
+from wmr_adrc.flatness.transform import SINGULARITY_MODES
+from wmr_adrc.observers.eso import OBSERVER_FORMS
+from wmr_adrc.observers.extended import OBSERVER_KINDS
+from wmr_adrc.validation import Count, NonNegative, Numbers, Positive, settings
+
+ControllerName = Literal[tuple(CONTROLLER_KINDS)]  # type: ignore[valid-type]
+
+
+def _one_or_many(value):
+    """A lone number stands for a list of one (``frequency = 4.0``)."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return (value,)
+    return value
+
+
+@settings("initial")
+class Initial:
+    """``[initial]``: the robot's true start. Omitted keys start on the reference.
+
+    x, y [m]; theta_deg [deg]; v [m/s] the dynamic-extension state at t = 0
+    (default: the reference speed at t = 0, (11)).
+    """
+
+    x: float | None = None
+    y: float | None = None
+    theta_deg: float | None = None
+    v: float | None = None
+
+
+@settings("gains")
+class Gains:
+    """``[gains]``: controller and observer tuning (defaults: Section 5).
+
+    damping : xi of (20)-(21).
+    controller_bandwidth : gamma_c [rad/s], (22): lambda_1 = gamma_c^2, lambda_2 = 2 xi gamma_c.
+    observer_bandwidth : Gamma_o [rad/s], (41).
+    smc_beta, smc_k : beta and k of the FSMC (57)-(59).
+    smc_boundary : gamma_s of sigma/(|sigma| + gamma_s); 0 (default) uses sign(), as (59).
+    v_min : floor [m/s] on |v| in B_r^-1 (B_r (15) is singular at v = 0).
+    singularity : "floor" (|v| replaced by max(|v|, v_min)) or "damped"
+        (1/v replaced by v/(v^2 + v_min^2)); see :func:`wmr_adrc.flatness.decouple`.
+
+    Examples
+    --------
+    >>> Gains(observer_bandwidth=6.0).lambdas
+    (4.0, 4.0)
+    >>> Gains(controller_bandwidth=-2)
+    Traceback (most recent call last):
+    wmr_adrc.errors.ConfigError: gains.controller_bandwidth: must be > 0, got -2
+    """
+
+    damping: Positive = 1.0
+    controller_bandwidth: Positive = 2.0
+    observer_bandwidth: Positive = 6.0
+    smc_beta: Positive = 5.0
+    smc_k: NonNegative = 10.0
+    smc_boundary: NonNegative = 0.0
+    v_min: Positive = 0.05
+    singularity: Literal[tuple(SINGULARITY_MODES)] = "floor"  # type: ignore[valid-type]
+
+    @property
+    def lambdas(self) -> tuple[float, float]:
+        """(lambda_1, lambda_2) of (22)."""
+        g = self.controller_bandwidth
+        return g * g, 2.0 * self.damping * g
+
+
+@settings("observer")
+class Observer:
+    """``[observer]``: which observer FBADRC uses, and its sampled form.
+
+    form : "current" (default), "predictive", "euler" (leso/gpi only).
+    kind : "leso" (default, the paper's ESO (35)), "gpi" (disturbance modelled as a
+        polynomial of ``degree``), "resonant" (offset, or polynomial of ``degree``, plus
+        sinusoids at ``frequency``); see :mod:`wmr_adrc.observers.extended`.
+    degree : polynomial degree of the disturbance model (leso: 0; gpi: >= 1, default 1;
+        resonant: default 0).
+    frequency : resonant frequencies [rad/s] (a number or a list; resonant only).
+    half_gain : Herbst's half-gain tuning for noisy sensors (default false; leso only):
+        the observer poles of the bandwidth tuning are replaced by those of half its
+        gains, see :func:`wmr_adrc.observers.eso.half_gain_poles`.
+
+    Whether the design exists for a bandwidth and sample time is checked where both
+    are known (:class:`~wmr_adrc.settings.ControllerSettings`).
+    """
+
+    form: Literal[tuple(OBSERVER_FORMS)] = "current"  # type: ignore[valid-type]
+    kind: Literal[tuple(OBSERVER_KINDS)] = "leso"  # type: ignore[valid-type]
+    degree: Count | None = None
+    frequency: Annotated[Numbers, BeforeValidator(_one_or_many)] = ()
+    half_gain: bool = False
+
+    def __post_init__(self):
+        if self.degree is None:  # the kind's own default
+            object.__setattr__(self, "degree", 1 if self.kind == "gpi" else 0)
+
+
+@settings("actuator")
+class Actuator:
+    """``[actuator]``: limits of the one actuator stage shared by all controllers.
+
+    Absent keys are unlimited. See :func:`wmr_adrc.controllers.laws.actuator_stage`.
+
+    max_wheel_speed : |omega_r|, |omega_l| bound [rad/s].
+    max_wheel_accel : bound on each wheel's speed change per sample / sample_time [rad/s^2].
+    max_v : |v| bound [m/s].
+    max_w : |w| bound [rad/s].
+    anti_windup : true (default): the ESO and the speed integrator see the limited
+        command. false feeds the ESO the requested, unlimited command (for comparison).
+    """
+
+    max_wheel_speed: Positive | None = None
+    max_wheel_accel: Positive | None = None
+    max_v: Positive | None = None
+    max_w: Positive | None = None
+    anti_windup: bool = True
+
+    @property
+    def limited(self) -> bool:
+        return any(x is not None for x in (self.max_wheel_speed, self.max_wheel_accel, self.max_v, self.max_w))
+
+
+@settings("sensor")
+class Sensor:
+    """``[sensor]``: what the simulated controller measures (default: the true pose).
+
+    noise_xy : standard deviation [m] of the Gaussian noise on measured x and y.
+    noise_theta_deg : standard deviation [deg] of the noise on the measured heading.
+    delay_samples : whole controller samples between taking and using a measurement.
+    measurement_period : period [s] of new measurements, a whole multiple of
+        sample_time (default: sample_time); the last one is held in between.
+    seed : seed of numpy's Generator for the noise (the run is reproducible from it).
+    """
+
+    noise_xy: NonNegative = 0.0
+    noise_theta_deg: NonNegative = 0.0
+    delay_samples: Count = 0
+    measurement_period: Positive | None = None
+    seed: Count = 0
+
+    @property
+    def noise_theta(self) -> float:
+        """Heading noise standard deviation [rad]."""
+        return math.radians(self.noise_theta_deg)
+
+
+@settings("metrics")
+class Metrics:
+    """``[metrics]``: ``after`` [s], the transient excluded from the ``*_after`` metrics."""
+
+    after: NonNegative = 2.0
+
+
+#: former names
+ObserverSpec = Observer
+ActuatorSpec = Actuator
+SensorSpec = Sensor
+MetricsSpec = Metrics
