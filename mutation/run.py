@@ -182,13 +182,16 @@ def _forget_stale_equivalents(db_path: Path, module: dict, lines: list[str], eqs
         con.executemany("DELETE FROM work_results WHERE job_id = ?", [(i,) for i in stale])
 
 
-def baseline(module: dict, timeout: float) -> None:
+def baseline(module: dict, timeout: float) -> bool:
+    """Whether the module's tests pass without a mutation (else its mutants say nothing)."""
     from cosmic_ray.testing import run_tests
     from cosmic_ray.work_item import TestOutcome
 
     outcome, output = run_tests(_test_command(module), timeout)
     if outcome != TestOutcome.SURVIVED:
-        raise SystemExit(f"baseline: the tests of {module['path']} fail without a mutation:\n{output[-3000:]}")
+        print(f"  SKIPPED: the tests of {_label(module)} fail without a mutation:\n{output[-3000:]}", flush=True)
+        return False
+    return True
 
 
 def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | None) -> None:
@@ -225,7 +228,8 @@ def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | No
         if not todo:
             return
         print(f"{_label(module)}: {len(todo)} mutants to run; tests: {' '.join(module['tests'])}", flush=True)
-        baseline(module, timeout)
+        if not baseline(module, timeout):
+            return
         t_module = time.monotonic()
         try:
             for i, item in enumerate(todo, 1):

@@ -196,3 +196,12 @@ def test_actuator_stage_random_requests_match_the_specification():
         u1, u2 = rng.normal(0, 20), rng.normal(0, 8)
         got = actuator_stage(_cp(W, A, V, Wb, T), v, w_prev, u1, u2)
         np.testing.assert_allclose(got, _stage(W, A, V, Wb, T, v, w_prev, u1, u2), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("v", [1.2, -1.5])
+def test_actuator_stage_brings_a_speed_beyond_the_wheel_limit_back_with_w_zero(v):
+    """Outside the stage's own operation (|v| > r W, e.g. a robot pushed): no turn rate, v back to the limit."""
+    W = 10.0
+    a, w, vn = actuator_stage(_cp(W=W), v, 0.3, 0.5, 2.0)
+    assert w == 0.0
+    assert vn == pytest.approx(math.copysign(R * W, v), rel=1e-9) and abs(vn) <= R * W
