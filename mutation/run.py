@@ -16,7 +16,7 @@ Usage::
 
     python mutation/run.py                      # every module of the config
     python mutation/run.py --module laws        # entries named "laws" or whose path contains it
-    python mutation/run.py --limit 20           # at most 20 new mutants per module (a sample)
+    python mutation/run.py --limit 20           # at most 20 new mutants per module, spread over it (a sample)
     python mutation/run.py --report             # print the last results only
 """
 
@@ -223,8 +223,8 @@ def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | No
                 db.set_result(item.job_id, why)
             else:
                 todo.append(item)
-        if limit is not None:
-            todo = todo[:limit]
+        if limit is not None and len(todo) > limit:  # spread evenly over the module, not its first lines
+            todo = [todo[(i * len(todo)) // limit] for i in range(limit)]
         if not todo:
             return
         print(f"{_label(module)}: {len(todo)} mutants to run; tests: {' '.join(module['tests'])}", flush=True)
@@ -296,7 +296,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=HERE / "config.toml")
     ap.add_argument("--module", action="append", help="only modules whose path contains this (repeatable)")
-    ap.add_argument("--limit", type=int, help="at most this many new mutants per module")
+    ap.add_argument("--limit", type=int, help="at most this many new mutants per module, spread over it")
     ap.add_argument("--report", action="store_true", help="only print the results of earlier runs")
     ap.add_argument("--reset", action="store_true", help="forget earlier results of the selected modules")
     args = ap.parse_args(argv)
