@@ -22,7 +22,7 @@ def _series():
     t = np.arange(E.size) * T
     ang = np.array([0.3, 1.0, 2.0, -0.5, 4.0])
     return {
-        "t": t, "x": np.zeros(5), "y": np.zeros(5), "x_ref": E * np.cos(ang), "y_ref": E * np.sin(ang),
+        "t": t, "x": 0.3 + t, "y": -0.2 * t, "x_ref": 0.3 + t + E * np.cos(ang), "y_ref": -0.2 * t + E * np.sin(ang),
         "u1": np.array([1.0, -2.0, 0.0, 0.5, 0.0]), "u2": np.array([0.0, 1.0, 1.0, -1.0, 2.0]),
         "v": np.array([0.0, 0.5, 0.2, 0.2, 0.6]), "w": np.array([0.0, 1.0, 1.0, -1.0, 2.0]),
         "omega_r": np.array([1.0, -3.0, 2.0, 0.0, 1.0]), "omega_l": np.array([0.5, 2.0, -4.0, 1.0, 0.0]),
