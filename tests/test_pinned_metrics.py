@@ -27,7 +27,7 @@ def _series():
         "v": np.array([0.0, 0.5, 0.2, 0.2, 0.6]), "w": np.array([0.0, 1.0, 1.0, -1.0, 2.0]),
         "omega_r": np.array([1.0, -3.0, 2.0, 0.0, 1.0]), "omega_l": np.array([0.5, 2.0, -4.0, 1.0, 0.0]),
         "saturated": np.array([0.0, 1.0, 1.0, 0.0, 0.0]),
-        "tau_hat_x": np.array([0.0, 0.1, 0.2, 0.3, 0.4]), "tau_x": np.array([0.0, 0.0, 0.0, 0.0, 0.0]),
+        "tau_hat_x": np.array([0.5, 0.6, 0.7, 0.8, 0.9]), "tau_x": np.array([0.5, 0.5, 0.5, 0.5, 0.5]),
         "tau_hat_y": np.array([1.0, 1.0, 1.0, 1.0, 1.0]), "tau_y": np.array([1.0, 1.0, 0.5, 1.0, 2.0]),
     }  # fmt: skip
 
