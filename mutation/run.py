@@ -15,7 +15,7 @@ over. Exit status 1 when a mutant that is not listed as equivalent survives.
 Usage::
 
     python mutation/run.py                      # every module of the config
-    python mutation/run.py --module laws        # entries named "laws" or whose path contains it
+    python mutation/run.py --module laws        # the entry named "laws" (or entries whose path contains it)
     python mutation/run.py --limit 20           # at most 20 new mutants per module, spread over it (a sample)
     python mutation/run.py --report             # print the last results only
 """
@@ -302,7 +302,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     check, modules, eqs = load_config(args.config)
     if args.module:
-        modules = [m for m in modules if any(s in m["path"] or s == m.get("name") for s in args.module)]
+        names = {m.get("name") for m in modules}
+        modules = [m for m in modules
+                   if any(s == m.get("name") if s in names else s in m["path"] for s in args.module)]  # fmt: skip
     # a SIGTERM unwinds like Ctrl-C, so the mutated file is restored
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     t0 = time.monotonic()
