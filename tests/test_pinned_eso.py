@@ -120,3 +120,14 @@ def test_compiled_recursion_is_the_matrix_products(ax, off):
     mask = np.ones(state.size, bool)
     mask[off : off + n] = False
     np.testing.assert_array_equal(state[mask], before[mask])  # the other channel is untouched
+
+
+def test_defaults_are_the_papers_three_state_current_observer():
+    A, B, C = chain_matrices()
+    assert A.shape == (3, 3) and B.shape == (3,) and C.shape == (3,)
+    np.testing.assert_allclose(continuous_gains(2.0), [6.0, 12.0, 8.0], rtol=1e-15)  # (41)
+    Ad, Bd = zoh_model(0.1)
+    assert Ad.shape == (3, 3)
+    o = design_eso(6.0, 0.01)
+    assert o.form == "current" and o.order == 3
+    np.testing.assert_allclose(o.q, _closed_form(6.0, 0.01)[2], rtol=1e-9)  # full gains, not halved
