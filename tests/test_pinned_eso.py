@@ -19,6 +19,7 @@ from wmr_adrc.observers.eso import (
     chain_matrices,
     continuous_gains,
     design_eso,
+    half_gain_poles,
     initial_state,
     observer_estimate,
     observer_update,
@@ -131,3 +132,23 @@ def test_defaults_are_the_papers_three_state_current_observer():
     o = design_eso(6.0, 0.01)
     assert o.form == "current" and o.order == 3
     np.testing.assert_allclose(o.q, _closed_form(6.0, 0.01)[2], rtol=1e-9)  # full gains, not halved
+
+
+def _by_imag(z):
+    z = np.asarray(z, complex)
+    return z[np.argsort(z.imag)]
+
+
+@pytest.mark.parametrize("n", [3, 4, 5])
+def test_half_gain_poles_are_the_roots_of_the_halved_polynomial(n):
+    """Half gains L/2: s^n + sum (L_i / 2) s^(n-i) = ((s + w)^n + s^n) / 2, roots on Re s = -w/2."""
+    w = 6.0
+    got = _by_imag(half_gain_poles(w, n))
+    want = _by_imag(np.roots(np.poly(np.full(n, -w)) + np.eye(1, n + 1)[0]))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+    if n == 3:
+        h = w * 3**0.5 / 2
+        np.testing.assert_allclose(_by_imag(half_gain_poles(w)), [-w / 2 - 1j * h, -w / 2, -w / 2 + 1j * h],
+                                   rtol=1e-12, atol=1e-12)  # fmt: skip
+    o = design_eso(w, 0.01, "current", n=n, half_gain=True)
+    np.testing.assert_allclose(np.poly(o.Phi), np.real(np.poly(np.exp(want * 0.01))), atol=1e-9)
