@@ -205,3 +205,27 @@ def test_actuator_stage_brings_a_speed_beyond_the_wheel_limit_back_with_w_zero(v
     a, w, vn = actuator_stage(_cp(W=W), v, 0.3, 0.5, 2.0)
     assert w == 0.0
     assert vn == pytest.approx(math.copysign(R * W, v), rel=1e-9) and abs(vn) <= R * W
+
+
+# ------------------------------------------------------------------ flat outputs (10)-(12)
+@pytest.mark.parametrize("xd, yd, xdd, ydd", [(0.4, 0.3, -0.2, 0.5), (-0.6, 0.1, 0.3, 0.0), (0.0, -0.5, 0.2, 0.1)])
+def test_flat_to_state_is_10_to_12(xd, yd, xdd, ydd):
+    from wmr_adrc.flatness.transform import flat_to_state, state_to_flat
+
+    st = flat_to_state(xd, yd, xdd, ydd)
+    v = math.hypot(xd, yd)
+    assert st["theta"] == pytest.approx(math.atan2(yd, xd), rel=1e-14)  # (10)
+    assert st["v"] == pytest.approx(v, rel=1e-14)  # (11)
+    assert st["w"] == pytest.approx((xd * ydd - xdd * yd) / v**2, rel=1e-13)  # (12)
+    assert st["dv"] == pytest.approx((xd * xdd + yd * ydd) / v, rel=1e-13)  # d|v|/dt
+    np.testing.assert_allclose(state_to_flat(st["theta"], st["v"], st["w"], st["dv"]), (xd, yd, xdd, ydd),
+                               rtol=1e-12, atol=1e-15)  # fmt: skip
+
+
+def test_flat_to_state_at_rest_gives_zero_turn_rate_and_speed_change():
+    from wmr_adrc.flatness.transform import flat_to_state
+
+    st = flat_to_state([0.0, 0.3], [0.0, 0.4], [0.3, 0.0], [-0.2, 0.0])
+    np.testing.assert_array_equal(st["w"], [0.0, 0.0])
+    np.testing.assert_array_equal(st["dv"], [0.0, 0.0])
+    np.testing.assert_array_equal(st["v"], [0.0, 0.5])
