@@ -229,3 +229,8 @@ def test_flat_to_state_at_rest_gives_zero_turn_rate_and_speed_change():
     np.testing.assert_array_equal(st["w"], [0.0, 0.0])
     np.testing.assert_array_equal(st["dv"], [0.0, 0.0])
     np.testing.assert_array_equal(st["v"], [0.0, 0.5])
+
+
+def test_exact_inverse_refuses_zero_speed_with_its_own_message():
+    with pytest.raises(ZeroDivisionError, match="B_r is singular at v = 0"):
+        decoupling_inverse(0.3, 0.0, 0.0)
