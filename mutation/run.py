@@ -49,7 +49,7 @@ class Equivalent:
 
     def matches(self, module: str, operator: str, line: str, col: int) -> bool:
         return (
-            self.module == module
+            self.module in (module, "*")
             and self.operator == operator
             and self.line == line
             and (self.col is None or self.col == col)
