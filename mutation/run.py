@@ -17,6 +17,7 @@ Usage::
     python mutation/run.py                      # every module of the config
     python mutation/run.py --module laws        # the entry named "laws" (or entries whose path contains it)
     python mutation/run.py --limit 20           # at most 20 new mutants per module, spread over it (a sample)
+    python mutation/run.py --retest             # only the survivors again, after new tests
     python mutation/run.py --report             # print the last results only
 """
 
@@ -154,7 +155,7 @@ def init_session(module: dict, check: dict, db_path: Path, meta_path: Path) -> N
     meta_path.write_text(json.dumps({"source": src_fp, "tests": tests_fp}))
 
 
-def _forget_survivors(db_path: Path) -> None:
+def _forget_survivors(db_path: Path) -> list[str]:
     import sqlite3
 
     from cosmic_ray.work_db import WorkDB, use_db
@@ -164,6 +165,7 @@ def _forget_survivors(db_path: Path) -> None:
         ids = [item.job_id for item, res in db.completed_work_items if res.test_outcome == TestOutcome.SURVIVED]
     with sqlite3.connect(db_path) as con:  # cosmic-ray's WorkDB has no call to drop one result
         con.executemany("DELETE FROM work_results WHERE job_id = ?", [(i,) for i in ids])
+    return ids
 
 
 def _forget_stale_equivalents(db_path: Path, module: dict, lines: list[str], eqs: list[Equivalent]) -> None:
@@ -194,7 +196,7 @@ def baseline(module: dict, timeout: float) -> bool:
     return True
 
 
-def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | None) -> None:
+def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | None, retest_only: bool = False) -> None:
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -205,8 +207,9 @@ def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | No
     if not db_path.exists() or meta.get("source") != src_fp:
         init_session(module, check, db_path, meta_path)
     elif meta.get("tests") != tests_fp:  # new or changed tests: run the survivors again
-        _forget_survivors(db_path)
-        meta_path.write_text(json.dumps({"source": src_fp, "tests": tests_fp}))
+        retest = sorted(set(meta.get("retest", [])) | set(_forget_survivors(db_path)))
+        meta_path.write_text(json.dumps({"source": src_fp, "tests": tests_fp, "retest": retest}))
+    meta = json.loads(meta_path.read_text())
     src_path = ROOT / module["path"]
     original = src_path.read_text()
     lines = original.splitlines()
@@ -223,6 +226,8 @@ def run_module(module: dict, check: dict, eqs: list[Equivalent], limit: int | No
                 db.set_result(item.job_id, why)
             else:
                 todo.append(item)
+        if retest_only:  # only the survivors of earlier tests
+            todo = [it for it in todo if it.job_id in set(meta.get("retest", []))]
         if limit is not None and len(todo) > limit:  # spread evenly over the module, not its first lines
             todo = [todo[(i * len(todo)) // limit] for i in range(limit)]
         if not todo:
@@ -297,6 +302,7 @@ def main(argv=None) -> int:
     ap.add_argument("--config", type=Path, default=HERE / "config.toml")
     ap.add_argument("--module", action="append", help="only modules whose path contains this (repeatable)")
     ap.add_argument("--limit", type=int, help="at most this many new mutants per module, spread over it")
+    ap.add_argument("--retest", action="store_true", help="only run the survivors again (after new tests)")
     ap.add_argument("--report", action="store_true", help="only print the results of earlier runs")
     ap.add_argument("--reset", action="store_true", help="forget earlier results of the selected modules")
     args = ap.parse_args(argv)
@@ -313,7 +319,7 @@ def main(argv=None) -> int:
             if args.reset:
                 for p in _session_paths(module):
                     p.unlink(missing_ok=True)
-            run_module(module, check, eqs, args.limit)
+            run_module(module, check, eqs, args.limit, args.retest)
         print(f"\nran for {time.monotonic() - t0:.0f} s")
     return report(modules, eqs)
 
