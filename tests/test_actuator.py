@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from _scenarios import catchup, paper, rest_to_rest
-from wmr_adrc.analysis import metrics_from_series
 from wmr_adrc.controllers.laws import (
     CP_B,
     CP_MAX_V,
@@ -20,6 +19,7 @@ from wmr_adrc.controllers.laws import (
 )
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.simulation import simulate
+from wmr_adrc.simulation.metrics import metrics_from_series
 
 R, B = 0.1, 0.15
 

@@ -160,21 +160,3 @@ def test_bumpless_start_from_the_applied_command():
     assert cmd.v == 0.5
 
 
-@pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
-def test_agrees_with_the_stateful_controller_objects(controller):
-    from wmr_adrc.controllers.base import make_controller
-    from wmr_adrc.simulation.setup import reference_samples
-
-    s = paper(duration=3.0, actuator={"max_wheel_speed": 30.0, "max_wheel_accel": 300.0})
-    rec = simulate(s, controller).series
-    ic = initial_condition(s)
-    rt, obj = RealtimeController(s, controller), make_controller(controller, s)
-    rt.reset((ic.x, ic.y, ic.theta), ic.v)
-    obj.reset((ic.x, ic.y, ic.theta), ic.v)
-    ref = reference_samples(s)
-    for k in range(0, 600):
-        pose = (rec["x"][k], rec["y"][k], rec["theta"][k])
-        cmd = rt.update(k * s.sample_time, pose)
-        u1, u2 = obj.step(pose, ref[k])
-        assert (cmd.accel, cmd.w) == (u1, u2) and cmd.v == obj.body_command[0]
-        np.testing.assert_array_equal(rt.estimates, obj.estimates)

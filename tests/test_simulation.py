@@ -5,11 +5,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import CALM, NO_SLIP, build
-from wmr_adrc.analysis import metrics_from_series
-from wmr_adrc.controllers import make_controller
+from wmr_adrc.realtime import RealtimeController
 from wmr_adrc.robot import uncertain_velocity
 from wmr_adrc.simulation import simulate
-from wmr_adrc.simulation.setup import initial_condition, reference_samples
+from wmr_adrc.simulation.metrics import metrics_from_series
+from wmr_adrc.simulation.setup import initial_condition
 
 
 def test_fbtc_tracks_exactly_without_uncertainty(paper_dict):
@@ -80,14 +80,13 @@ def test_streaming_metrics_equal_numpy_recomputation(paper, controller):
 
 
 @pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
-def test_controller_objects_reproduce_the_kernel(paper, controller):
-    # filterpy habit: the stateful class and the compiled loop are the same law
+def test_stateful_controller_reproduces_the_kernel(paper, controller):
+    # filterpy habit: the stateful wrapper and the compiled loop are the same law
     from wmr_adrc.simulation.kernel import rk4_step
 
     r = simulate(paper, controller)
-    ctl = make_controller(controller, paper)
+    ctl = RealtimeController(paper, controller)
     ic = initial_condition(paper)
-    ref = reference_samples(paper)
     x, y, th, v = ic.x, ic.y, ic.theta, ic.v
     ctl.reset((x, y, th), v)
     sx, sy, mu = paper.disturbance_x.pack(), paper.disturbance_y.pack(), paper.slip
@@ -95,10 +94,11 @@ def test_controller_objects_reproduce_the_kernel(paper, controller):
     xs = np.empty((n, 2))
     for k in range(n):
         xs[k] = x, y
-        u1, u2 = ctl.step((x, y, th), ref[k])
-        # the controller's speed integrator and the plant's RK4 v agree to rounding
-        np.testing.assert_allclose(ctl.body_command, (r.series["v"][k], r.series["w"][k]), rtol=1e-12, atol=1e-15)
         t = k * paper.sample_time
+        cmd = ctl.update(t, (x, y, th))
+        u1, u2 = cmd.accel, cmd.w
+        # the controller's speed integrator and the plant's RK4 v agree to rounding
+        np.testing.assert_allclose((cmd.v, cmd.w), (r.series["v"][k], r.series["w"][k]), rtol=1e-12, atol=1e-15)
         x, y, th, v, _, _ = rk4_step(x, y, th, v, np.cos(th), np.sin(th), t, paper.dt, u1, u2, mu.mu_t, mu.mu_s,
                                      mu.mu_w, sx, sy, paper.disturbance_x(t), paper.disturbance_y(t))  # fmt: skip
     np.testing.assert_array_equal(xs[:, 0], r.series["x"][:n])

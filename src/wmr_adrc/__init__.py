@@ -1,76 +1,135 @@
 """wmr_adrc: flatness-based ADRC trajectory tracking for differential-drive robots.
 
-The package follows the paper's structure (tags like ``(47)`` in comments refer to its
-equations):
+Build a scenario in code (or load a TOML file), simulate it, read the result::
 
-- :mod:`wmr_adrc.robot`         wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics
-- :mod:`wmr_adrc.flatness`      flat outputs (10)-(12), decoupling matrix B_r (15)
-- :mod:`wmr_adrc.trajectories`  references: flat outputs and derivatives at any time
-- :mod:`wmr_adrc.observers`     extended state observers (35)-(41), discretised
-- :mod:`wmr_adrc.controllers`   FBTC (23), FSMC (59), FBADRC (47)
-- :mod:`wmr_adrc.simulation`    compiled closed loop, :func:`simulate`
-- :mod:`wmr_adrc.analysis`      metrics and stability (54)-(55)
-- :mod:`wmr_adrc.plotting`      figures (matplotlib, headless)
-- :mod:`wmr_adrc.scenario`      TOML scenario files and built-in scenarios
-- :mod:`wmr_adrc.cli`           the ``wmr-adrc`` command
+    >>> import wmr_adrc as w
+    >>> s = w.Scenario(duration=4.0, reference=w.Circle(center=(0, 0), radius=1.5, speed=0.5),
+    ...                disturbance_x=w.Signal(offset=0.2), metrics=w.Metrics(after=2.0))
+    >>> r = w.simulate(s, "fbadrc")
+    >>> r.status, r.states.shape
+    ('ok', (4, 4001))
+
+Tags like ``(47)`` in comments refer to the paper's equations.
+
+Layers
+------
+The package's parts stand in this order; a part imports only parts before it (a test
+checks every import, at the top of a module or inside a function):
+
+1. ``errors``        the error hierarchy
+2. ``validation``    settings checks (one-line errors naming the key)
+3. ``jit``           compiled kernels with a cache that is never stale
+4. ``robot``         wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, robot settings
+5. ``flatness``      flat outputs (10)-(12), decoupling matrix B_r (15)
+6. ``trajectories``  references: flat outputs and derivatives at any time
+7. ``observers``     extended state observers (35)-(41), discretised
+8. ``controllers``   FBTC (23), FSMC (59), FBADRC (47), the actuator stage
+9. ``planning``      the optimal B-spline reference
+10. ``settings``     the scenario and its sections, checked on construction
+11. ``plotting``     figures (matplotlib, without pyplot's global state); it draws results, never simulates
+12. ``simulation``   compiled closed loop, :func:`simulate`, its metrics
+13. ``realtime``     the controller for a real loop
+14. ``physics``      the MuJoCo plant
+15. ``scenario``     TOML scenario files and the built-in scenarios
+16. ``batch``        robustness studies (threads, processes, Dask; Parquet)
+17. ``analysis``     stability (54)-(55), frequency analysis, tuning
+18. ``cli``          the ``wmr-adrc`` command
 """
 
-import hashlib as _hashlib
-import os as _os
-import shutil as _shutil
-import sys as _sys
-from pathlib import Path as _Path
-
-
-def _configure_numba_cache() -> None:
-    """Key numba's on-disk cache by a hash of this package's sources.
-
-    numba invalidates a cached function only when *its own* file changes, but our hot
-    loops inline functions from other modules (laws, observers, kinematics): an edit
-    there would silently run a stale kernel. A cache directory named after the hash of
-    every source file makes any edit start a fresh cache. Set ``NUMBA_CACHE_DIR``
-    yourself to override.
-    """
-    if _os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    root = _Path(__file__).resolve().parent
-    h = _hashlib.sha1()
-    for p in sorted(root.rglob("*.py")):
-        h.update(p.relative_to(root).as_posix().encode())
-        h.update(p.read_bytes())
-    base = root / "__pycache__"
-    if not _os.access(root, _os.W_OK):  # installed read-only: use the user's cache
-        base = _Path(_os.environ.get("XDG_CACHE_HOME", _Path.home() / ".cache")) / "wmr_adrc"
-    target = base / f"numba-{h.hexdigest()[:16]}"
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-        for old in base.glob("numba-*"):  # drop caches of earlier sources
-            if old != target:
-                _shutil.rmtree(old, ignore_errors=True)
-    except OSError:
-        return  # numba falls back to its own locator
-    _os.environ["NUMBA_CACHE_DIR"] = str(target)
-    if "numba" in _sys.modules:  # imported before us: numba has read its config already
-        _sys.modules["numba"].config.CACHE_DIR = str(target)
-
-
-_configure_numba_cache()
-
-from wmr_adrc.errors import (  # noqa: E402
+from wmr_adrc.errors import (
     ConfigError,
     MeasurementError,
     PlanningError,
     TrajectoryError,
     WmrAdrcError,
 )
+from wmr_adrc.realtime import Command, RealtimeController
+from wmr_adrc.robot import Robot, Signal, Slip
+from wmr_adrc.scenario import load_scenario, scenario_from_dict, scenario_to_toml
+from wmr_adrc.settings import (
+    Actuator,
+    ControllerSettings,
+    Gains,
+    Initial,
+    Metrics,
+    Observer,
+    Scenario,
+    Sensor,
+    World,
+)
+from wmr_adrc.simulation import SimulationResult, simulate, simulate_all
+from wmr_adrc.simulation.metrics import metrics_from_trajectory
+from wmr_adrc.trajectories import BSplineReference, Circle, FigureEight, Hermite, Polynomial, Reference
 
 __version__ = "0.1.0"
 
+#: the layer order of the package's parts (see the module docstring); lower never imports higher
+LAYERS = (
+    ("errors",),
+    ("validation",),
+    ("jit",),
+    ("robot",),
+    ("flatness",),
+    ("trajectories",),
+    ("observers",),
+    ("controllers",),
+    ("planning",),
+    ("settings",),
+    ("plotting",),
+    ("simulation",),
+    ("realtime",),
+    ("physics",),
+    ("scenario",),
+    ("batch",),
+    ("analysis",),
+    ("cli",),
+)
+
+
+def plan(problem, options=None):
+    """Plan the optimal flat B-spline reference of a :class:`~wmr_adrc.planning.PlanningProblem`.
+
+    See :func:`wmr_adrc.planning.plan` (CasADi is imported on first use, not with the package).
+    """
+    from wmr_adrc.planning import plan as _plan  # CasADi is heavy: loaded when planning
+
+    return _plan(problem, options)
+
+
 __all__ = [
+    "LAYERS",
+    "Actuator",
+    "BSplineReference",
+    "Circle",
+    "Command",
     "ConfigError",
+    "ControllerSettings",
+    "FigureEight",
+    "Gains",
+    "Hermite",
+    "Initial",
     "MeasurementError",
+    "Metrics",
+    "Observer",
     "PlanningError",
+    "Polynomial",
+    "RealtimeController",
+    "Reference",
+    "Robot",
+    "Scenario",
+    "Sensor",
+    "Signal",
+    "SimulationResult",
+    "Slip",
     "TrajectoryError",
     "WmrAdrcError",
+    "World",
     "__version__",
+    "load_scenario",
+    "metrics_from_trajectory",
+    "plan",
+    "scenario_from_dict",
+    "scenario_to_toml",
+    "simulate",
+    "simulate_all",
 ]

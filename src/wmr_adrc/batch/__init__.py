@@ -6,10 +6,7 @@
   cluster, chunked Parquet output with resume, summaries.
 """
 
-# wmr_adrc.analysis imports wmr_adrc.simulation, which imports wmr_adrc.analysis back:
-# importing the simulation package first resolves the cycle.
-import wmr_adrc.simulation  # noqa: F401  # isort: skip
-from wmr_adrc.batch.engine import (  # noqa: E402
+from wmr_adrc.batch.engine import (
     StudyResult,
     read_results,
     run_study,

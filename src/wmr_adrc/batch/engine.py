@@ -38,14 +38,14 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from numba import njit
 
-from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.jit import njit
 from wmr_adrc.settings import scenario_to_dict
 from wmr_adrc.simulation import kernel as K
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
 
 METRIC_COLUMNS = (*METRIC_KEYS, *TAU_KEYS)
 STATUSES = ("ok", "diverged", "invalid")
@@ -223,14 +223,15 @@ def run_variants(scenario, overrides: list[dict], controllers=None, *, workers: 
     ``"invalid"`` and ``error`` for a refused variant).
     """
     ctrls = tuple(scenario.controllers if controllers is None else controllers)
-    base = scenario_to_dict(scenario)
+    # a reference built in code without a TOML form is passed on as the object itself
+    base = scenario_to_dict(scenario, reference=bool(scenario.reference.to_config()))
     workers = _workers(workers)
     parts = np.array_split(np.arange(len(overrides)), max(1, min(workers, len(overrides))))
     local = threading.local()
 
     def job(idx):
         if not hasattr(local, "b"):
-            local.b = VariantBuilder(base, scenario.base_dir, ctrls)
+            local.b = VariantBuilder(base, scenario.base_dir, ctrls, scenario=scenario)
         built = [local.b.build(overrides[i]) for i in idx]
         runs = [(var, c) for var in built if not isinstance(var, str) for c in range(len(ctrls))]
         return built, _run_packed(runs)

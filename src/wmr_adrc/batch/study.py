@@ -54,11 +54,11 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario.io import BUILTIN, read_toml, scenario_from_dict
 from wmr_adrc.settings import scenario_to_dict
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS
 from wmr_adrc.validation import number
 
 BUILTIN_STUDIES = ("paper-robustness",)
@@ -122,6 +122,8 @@ def touches_reference(keys) -> bool:
 def base_scenario(base: dict, base_dir, scenario=None):
     """The validated Scenario of a base dict, built once per process (``scenario``: register this one)."""
     key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir))
+    if "reference" not in base and scenario is not None:  # a code-built reference: only this object is it
+        key += (id(scenario),)
     with BUILD_LOCK:
         s = _BASES.get(key)
         if s is None:

@@ -120,11 +120,11 @@ class Variant:
 class VariantBuilder:
     """Builds :class:`Variant` s of one base scenario dict; not thread-safe (one per thread)."""
 
-    def __init__(self, base: dict, base_dir: Path | str, controllers):
+    def __init__(self, base: dict, base_dir: Path | str, controllers, *, scenario=None):
         self.base = base
         self.base_dir = Path(base_dir)
         self.controllers = tuple(controllers)
-        self.base_scenario = base_scenario(base, self.base_dir)
+        self.base_scenario = base_scenario(base, self.base_dir, scenario)
         self._base_ref = _StartMemo(self.base_scenario.reference)
         self._refs = _LRU(8)
         self._obs = _LRU(4096)

@@ -31,20 +31,16 @@ def write_analysis(scenario, out: Path, *, figures: bool = True, noise_xy: float
     write_csv(out / "frequency.csv", *own.rows())
     files = ["analysis.json", "frequency.csv"]
     if figures:
-        import matplotlib.pyplot as plt
-
         from wmr_adrc.plotting.frequency import plot_channel_response, plot_estimates
 
         fig = plot_channel_response(observer_responses(scenario), marks=wind_frequencies(scenario),
                                     title=f"{scenario.name}: flat channel under FBADRC, w_o = {w_o:g} rad/s, "
                                           f"T = {scenario.sample_time:g} s")  # fmt: skip
         fig.savefig(out / "frequency.png", dpi=110)
-        plt.close(fig)
         t1 = scenario.duration
         fig = plot_estimates({r.label: r.result for r in rows if r.result is not None},
                              window=(max(scenario.metrics.after, t1 - 4.0), t1))  # fmt: skip
         fig.savefig(out / "estimates.png", dpi=110)
-        plt.close(fig)
         files += ["frequency.png", "estimates.png"]
     caveats = model_caveats(scenario)
     return files, "\n".join([comparison_table(rows, w_o), *(f"note: {c}" for c in caveats)])

@@ -150,13 +150,10 @@ def run(args) -> int:
         tmp.replace(out / "tuned.toml")
         written.append("tuned.toml")
     if not args.no_figures:
-        import matplotlib.pyplot as plt
-
         from wmr_adrc.plotting.frequency import plot_tradeoff
 
         fig = plot_tradeoff(result, title=f"{scenario.name}: FBADRC tuning for rmse_after <= {args.target:g} m")
         fig.savefig(out / "tradeoff.png", dpi=110)
-        plt.close(fig)
         written.append("tradeoff.png")
     print(report(result, scenario))
     print(f"wrote {out}/" + ", ".join(written))

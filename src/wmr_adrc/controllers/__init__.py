@@ -1,15 +1,9 @@
-"""Tracking controllers FBTC (23), FSMC (59), FBADRC (47): compiled laws and stateful objects."""
+"""Tracking controllers FBTC (23), FSMC (59), FBADRC (47): the compiled laws and the actuator stage.
 
-from wmr_adrc.controllers.base import CONTROLLERS, FBADRC, FBTC, FSMC, TrackingController, make_controller
+:data:`CONTROLLER_KINDS` is the one registry of controllers (name -> code of the compiled
+step). The one stateful wrapper is :class:`wmr_adrc.RealtimeController`.
+"""
+
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS, controller_step
 
-__all__ = [
-    "CONTROLLERS",
-    "CONTROLLER_KINDS",
-    "FBADRC",
-    "FBTC",
-    "FSMC",
-    "TrackingController",
-    "controller_step",
-    "make_controller",
-]
+__all__ = ["CONTROLLER_KINDS", "controller_step"]

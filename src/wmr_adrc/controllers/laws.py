@@ -14,9 +14,9 @@ observer states (FBADRC only; unused otherwise).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
+from wmr_adrc.jit import njit
 from wmr_adrc.observers.eso import observer_estimate, observer_update
 
 #: Controller kinds (the ``controllers`` list of a scenario).

@@ -14,7 +14,8 @@ floor ``v_min`` on |v| (see :func:`decouple`), so the command stays bounded.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from wmr_adrc.jit import njit
 
 #: Regularisation modes of :func:`decouple` (the ``gains.singularity`` key).
 SINGULARITY_MODES = {"floor": 0, "damped": 1}

@@ -53,10 +53,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.linalg import expm
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.jit import njit
 
 OBSERVER_FORMS = ("current", "predictive", "euler")
 

@@ -11,10 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from wmr_adrc.plotting.canvas import figure, subplots
 
 COLORS = {"fbtc": "tab:red", "fsmc": "tab:blue", "fbadrc": "tab:green"}
 LABELS = {"fbtc": "FBTC (23)", "fsmc": "FSMC (59)", "fbadrc": "FBADRC (47)"}
@@ -26,7 +23,7 @@ def _ref(results):
 
 def plot_tracking(results: dict, problem=None):
     """Fig. 1: paths (in the room, around the obstacles of ``problem``, if given), x(t), y(t), error(t)."""
-    fig = plt.figure(figsize=(12, 7), layout="constrained")
+    fig = figure((12, 7))
     gs = fig.add_gridspec(3, 2, width_ratios=[1.1, 1.4])
     ax = fig.add_subplot(gs[:, 0])
     ref = _ref(results)
@@ -63,7 +60,7 @@ def plot_tracking(results: dict, problem=None):
 def plot_disturbance(result):
     """Fig. 2: ESO estimate of tau_1, tau_2 against the true lumped disturbance (33)."""
     s = result.series
-    fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True, layout="constrained")
+    fig, axs = subplots(2, 1, (9, 6), sharex=True)
     for a, ax_name in zip(axs, ("x", "y")):
         a.plot(s["t"], s[f"tau_{ax_name}"], "k", lw=1.0, label=f"true tau_{ax_name} (33)")
         a.plot(s["t"], s[f"tau_hat_{ax_name}"], color="tab:green", lw=1.2, label="ESO estimate")
@@ -77,7 +74,7 @@ def plot_disturbance(result):
 
 def plot_inputs(results: dict):
     """Control inputs v, w and the wheel speeds of each controller."""
-    fig, axs = plt.subplots(3, 1, figsize=(9, 8), sharex=True, layout="constrained")
+    fig, axs = subplots(3, 1, (9, 8), sharex=True)
     for name, r in results.items():
         s = r.series
         c = COLORS.get(name)
@@ -116,6 +113,5 @@ def save_figures(results: dict, scenario, out: Path) -> list[Path]:
         tmp = p.with_name(p.stem + ".tmp.png")
         fig.savefig(tmp, dpi=110)
         tmp.replace(p)
-        plt.close(fig)
         paths.append(p)
     return paths

@@ -12,10 +12,9 @@ from __future__ import annotations
 import math
 
 import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from wmr_adrc.plotting.canvas import subplots
 
 #: curve name -> axis label
 CURVE_LABELS = {
@@ -41,8 +40,7 @@ def plot_channel_response(responses: dict, curves=("tau_hat/tau", "error/wind", 
     marks : sequence of float
         Frequencies [rad/s] to mark (the disturbance's).
     """
-    fig, axs = plt.subplots(2, len(curves), figsize=(5.2 * len(curves), 6.5), sharex=True,
-                            layout="constrained", squeeze=False)  # fmt: skip
+    fig, axs = subplots(2, len(curves), (5.2 * len(curves), 6.5), sharex=True, squeeze=False)
     for j, name in enumerate(curves):
         am, ap = axs[0, j], axs[1, j]
         for label, r in responses.items():
@@ -70,10 +68,10 @@ def plot_tradeoff(result, *, title: str | None = None):
 
     ``result`` is a :class:`~wmr_adrc.analysis.tuning.TuningResult`.
     """
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 7.5), sharex=True, layout="constrained")
+    fig, (a1, a2) = subplots(2, 1, (8.5, 7.5), sharex=True)
     rec = result.recommendation
     gammas = sorted({p.controller_bandwidth for p in result.points})
-    cmap = plt.get_cmap("viridis")
+    cmap = matplotlib.colormaps["viridis"]
     for i, g in enumerate(gammas):
         pts = [p for p in result.curve(g) if p.stable and math.isfinite(p.predicted_rmse)]
         if not pts:
@@ -117,8 +115,7 @@ def plot_estimates(results: dict, axis: str = "x", window: tuple[float, float] |
     ``results`` maps an observer label to a recorded FBADRC
     :class:`~wmr_adrc.simulation.SimulationResult`.
     """
-    fig, axs = plt.subplots(len(results), 1, figsize=(9, 2.3 * len(results) + 0.6), sharex=True,
-                            layout="constrained", squeeze=False)  # fmt: skip
+    fig, axs = subplots(len(results), 1, (9, 2.3 * len(results) + 0.6), sharex=True, squeeze=False)
     for a, (label, r) in zip(axs[:, 0], results.items()):
         s = r.series
         t = s["t"]

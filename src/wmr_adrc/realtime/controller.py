@@ -35,7 +35,6 @@ import numbers
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.controllers.laws import (
     CP_B,
@@ -60,6 +59,7 @@ from wmr_adrc.errors import (
     StaleTimestampError,
 )
 from wmr_adrc.flatness.transform import apply_decoupling_cs
+from wmr_adrc.jit import njit
 from wmr_adrc.observers.eso import observer_update
 
 BAD_INPUT_POLICIES = ("raise", "hold")

@@ -12,7 +12,8 @@ angular [rad/s], right wheel first.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from wmr_adrc.jit import njit
 
 
 @njit(cache=True)

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.jit import njit
 
 
 @njit(cache=True, inline="always")

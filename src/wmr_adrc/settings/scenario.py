@@ -18,6 +18,7 @@ from typing import Annotated, Any
 
 from pydantic import Field
 
+from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.params import Robot, Slip
@@ -26,7 +27,7 @@ from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial,
 from wmr_adrc.trajectories.base import Reference
 from wmr_adrc.validation import Positive, check_keys, number, settings, table
 
-_DEFAULT_CONTROLLERS = ("fbtc", "fsmc", "fbadrc")
+_DEFAULT_CONTROLLERS = tuple(CONTROLLER_KINDS)
 
 
 def _whole_multiple(key: str, value: float, unit: float, unit_name: str) -> None:
@@ -300,9 +301,13 @@ def reference_config(ref: Reference) -> dict:
     return dict(cfg)
 
 
-def scenario_to_dict(s: Scenario) -> dict:
-    """The scenario as a plain TOML-ready dict (the inverse of loading a scenario table)."""
-    return {
+def scenario_to_dict(s: Scenario, *, reference: bool = True) -> dict:
+    """The scenario as a plain TOML-ready dict (the inverse of loading a scenario table).
+
+    ``reference=False`` leaves the ``reference`` table out (for a reference built in code
+    with no TOML form, which the caller passes on as an object).
+    """
+    d = {
         "name": s.name,
         "duration": s.duration,
         "dt": s.dt,
@@ -312,13 +317,16 @@ def scenario_to_dict(s: Scenario) -> dict:
         "initial": _plain(s.initial),
         "slip": _plain(s.slip),
         "disturbance": {"x": signal_to_config(s.disturbance_x), "y": signal_to_config(s.disturbance_y)},
-        "reference": reference_config(s.reference),
+        "reference": reference_config(s.reference) if reference else None,
         "gains": _plain(s.gains),
         "observer": _plain(s.observer),
         "metrics": _plain(s.metrics),
         "actuator": _plain(s.actuator),
         "sensor": _plain(s.sensor),
     }
+    if not reference:
+        del d["reference"]
+    return d
 
 
 def start_speed_bound(actuator: Actuator, robot: Robot) -> float:

@@ -24,7 +24,6 @@ reference counting.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.controllers.laws import (
     CP_T,
@@ -38,6 +37,7 @@ from wmr_adrc.controllers.laws import (
     OUT_ZY,
     controller_step_cs,
 )
+from wmr_adrc.jit import njit
 from wmr_adrc.robot.kinematics import flat_acceleration_cs
 from wmr_adrc.robot.signals import signal_value
 

@@ -8,49 +8,116 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.analysis.metrics import metrics_from_accumulators
+from wmr_adrc.plotting import plot_tracking
 from wmr_adrc.simulation import kernel as K
+from wmr_adrc.simulation.metrics import metrics_from_accumulators
 from wmr_adrc.simulation.setup import run_arrays
+
+#: columns that only FBADRC fills meaningfully (the ESO in the loop)
+_ESO_COLUMNS = ("zx_", "zy_", "tau_hat")
 
 
 @dataclass
 class SimulationResult:
-    """The record of one closed-loop run.
+    """The record of one closed-loop run, in the manner of python-control's ``TimeResponseData``.
 
     Attributes
     ----------
     controller : str
-    series : dict of ndarray, shape (n,)
-        One array per column of :data:`~wmr_adrc.simulation.kernel.REC_COLUMNS`, one
-        entry per controller sample actually run (``t`` [s], true pose, ``v`` and ``w``
-        held over the sample, wheel speeds, reference, errors, ``u1, u2``, the applied
-        ``nu1, nu2``, the ESO estimates ``zx_*``, ``tau_hat_*`` (FBADRC) and the true
-        lumped disturbance ``tau_x, tau_y`` of (33)).
+    signals : dict of ndarray, shape (n,)
+        Every recorded signal by name, one entry per controller sample actually run:
+        ``t`` [s], true pose ``x, y, theta``, ``v`` and ``w`` held over the sample, wheel
+        speeds ``omega_r, omega_l``, reference ``x_ref, y_ref``, errors, ``u1, u2``, the
+        applied ``nu1, nu2``, the ESO estimates ``zx_*``, ``zy_*``, ``tau_hat_*``, the
+        true lumped disturbance ``tau_x, tau_y`` of (33), the measured pose and the
+        saturation flag (see :data:`~wmr_adrc.simulation.kernel.REC_COLUMNS`). Other
+        plants add their own (the physics plant: measured slip). Empty when the run
+        kept metrics only (``record=False``).
     metrics : dict
-        See :mod:`wmr_adrc.analysis.metrics`.
+        See :mod:`wmr_adrc.simulation.metrics`.
+    scenario_name : str
+    sample_time : float
+        T [s].
+    extra : dict
+        What a plant adds (e.g. the physics plant's model file and wall time).
+
+    ``result["tau_x"]`` is ``result.signals["tau_x"]``; ``time``, ``states``, ``inputs``,
+    ``reference`` and ``error`` are views in the python-control layout (signals x time).
     """
 
     controller: str
-    series: dict
+    signals: dict
     metrics: dict
     scenario_name: str = ""
     sample_time: float = 0.0
     extra: dict = field(default_factory=dict)
 
+    # ---- python-control style views
+    def _stack(self, *names) -> np.ndarray:
+        if not self.signals:
+            return np.zeros((len(names), 0))
+        return np.vstack([self.signals[n] for n in names])
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times [s], shape (n,)."""
+        return self.signals.get("t", np.zeros(0))
+
+    @property
+    def states(self) -> np.ndarray:
+        """``x, y, theta, v`` [m, m, rad, m/s] (the plant state with the dynamic extension (13)), shape (4, n)."""
+        return self._stack("x", "y", "theta", "v")
+
+    @property
+    def inputs(self) -> np.ndarray:
+        """``u1`` [m/s^2], ``u2 = w`` [rad/s] applied (13), shape (2, n)."""
+        return self._stack("u1", "u2")
+
+    @property
+    def reference(self) -> np.ndarray:
+        """``x_d, y_d`` [m] at each sample, shape (2, n)."""
+        return self._stack("x_ref", "y_ref")
+
+    @property
+    def error(self) -> np.ndarray:
+        """Position error ``||(x_d - x, y_d - y)||`` [m], shape (n,)."""
+        return self.signals.get("error", np.zeros(0))
+
+    @property
+    def series(self) -> dict:
+        """Former name of :attr:`signals`."""
+        return self.signals
+
     @property
     def status(self) -> str:
+        """``"ok"`` or ``"diverged"``."""
         return self.metrics["status"]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+    # ---- hand-offs
+    def to_pandas(self):
+        """The signals as a pandas DataFrame: a ``time`` column, then one column per signal."""
+        import pandas as pd  # a dependency, imported here to keep ``import wmr_adrc`` light
+
+        cols = {"time": self.time}
+        cols.update({k: v for k, v in self.signals.items() if k != "t"})
+        return pd.DataFrame(cols)
 
     def plot(self, **kwargs):
         """Hand off to :func:`wmr_adrc.plotting.plot_tracking` (plotting never simulates)."""
-        from wmr_adrc.plotting import plot_tracking
-
         return plot_tracking({self.controller: self}, **kwargs)
 
+    def csv_columns(self) -> list[str]:
+        """The columns :meth:`to_csv` writes (the ESO columns for FBADRC only)."""
+        return [c for c in self.signals if self.controller == "fbadrc" or not c.startswith(_ESO_COLUMNS)]
+
     def to_csv(self, path: str | Path) -> None:
-        """Write the time series as CSV (header row of column names, SI units)."""
-        cols = [c for c in K.REC_COLUMNS if self.controller == "fbadrc" or not c.startswith(("zx_", "zy_", "tau_hat"))]
-        data = np.column_stack([self.series[c] for c in cols]) if len(self.series["t"]) else np.zeros((0, len(cols)))
+        """Write the time series as CSV (header row of column names, SI units), atomically."""
+        cols = self.csv_columns()
+        n = len(self.time)
+        data = np.column_stack([self.signals[c] for c in cols]) if n else np.zeros((0, len(cols)))
         path = Path(path)
         tmp = path.with_suffix(path.suffix + ".tmp")
         with open(tmp, "w", newline="") as fh:
@@ -73,6 +140,14 @@ def simulate(scenario, controller: str = "fbadrc", *, record: bool = True) -> Si
     Returns
     -------
     SimulationResult
+
+    Examples
+    --------
+    >>> import wmr_adrc as w
+    >>> s = w.Scenario(duration=4.0, reference=w.Circle(radius=1.0, speed=0.5), metrics=w.Metrics(after=2.0))
+    >>> r = simulate(s, "fbtc")
+    >>> r.states.shape, r.status, bool(r.metrics["rmse_after"] < 1e-3)
+    ((4, 4001), 'ok', True)
     """
     ra = run_arrays(scenario, controller)
     N = scenario.n_samples
@@ -80,10 +155,10 @@ def simulate(scenario, controller: str = "fbadrc", *, record: bool = True) -> Si
     m = np.zeros(K.M_SIZE)
     K.run_closed_loop(*ra.kernel_args(rec, m))
     n_done = int(m[K.M_NDONE])
-    series = {c: rec[:n_done, i].copy() for i, c in enumerate(K.REC_COLUMNS)} if record else {}
+    signals = {c: rec[:n_done, i].copy() for i, c in enumerate(K.REC_COLUMNS)} if record else {}
     return SimulationResult(
         controller=controller,
-        series=series,
+        signals=signals,
         metrics=metrics_from_accumulators(m, controller),
         scenario_name=scenario.name,
         sample_time=scenario.sample_time,

@@ -1,0 +1,100 @@
+"""Compiled kernels: numba's ``njit`` with an on-disk cache that is never stale.
+
+numba invalidates a cached function only when *its own* source file changes, but the
+hot loops inline functions from other modules (laws, observers, kinematics): after an
+edit there, numba would load a kernel compiled from the old code. :func:`njit` (use it
+instead of ``numba.njit`` in this package) caches as numba does, where numba decides
+(``NUMBA_CACHE_DIR`` if the user set it, else beside the sources), and keeps a stamp of
+the package's sources in each cache directory it uses: when the sources differ from the
+stamp, the directory's cached kernels are dropped before anything loads them.
+
+Nothing global changes: no environment variable, no numba setting.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+
+_STAMP = "wmr_adrc-sources.sha1"
+_checked: set[str] = set()
+_hashes: dict[str, str] = {}
+
+
+def source_hash(root: Path) -> str:
+    """SHA-1 of every ``.py`` file under ``root`` (names and contents), memoised per process."""
+    key = str(root)
+    if key not in _hashes:
+        h = hashlib.sha1()
+        for p in sorted(root.rglob("*.py")):
+            h.update(p.relative_to(root).as_posix().encode())
+            h.update(p.read_bytes())
+        _hashes[key] = h.hexdigest()
+    return _hashes[key]
+
+
+def _package_root(module: str) -> Path | None:
+    top = sys.modules.get(module.split(".")[0])
+    f = getattr(top, "__file__", None)
+    return Path(f).resolve().parent if f else None
+
+
+def drop_stale(cache_dir: str | Path, digest: str) -> bool:
+    """Delete the cached kernels in ``cache_dir`` unless its stamp is ``digest``; then stamp it.
+
+    Returns True when kernels were dropped. Errors (a read-only directory) are ignored:
+    numba then cannot cache there either.
+    """
+    d = Path(cache_dir)
+    stamp = d / _STAMP
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    dropped = False
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        for p in list(d.glob("*.nbi")) + list(d.glob("*.nbc")):
+            p.unlink(missing_ok=True)
+            dropped = True
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=".stamp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(digest)
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+    return dropped
+
+
+def _guard(dispatcher) -> None:
+    cache = getattr(dispatcher, "_cache", None)
+    path = getattr(cache, "_cache_path", None)  # where numba's locator put this function's cache
+    if path is None or path in _checked:
+        return
+    _checked.add(path)
+    root = _package_root(dispatcher.py_func.__module__)
+    if root is not None:
+        drop_stale(path, source_hash(root))
+
+
+def njit(*args, **kwargs):
+    """``numba.njit`` with ``cache=True`` by default, guarded against stale inlined kernels."""
+    kwargs.setdefault("cache", True)
+
+    def decorate(fn):
+        disp = numba.njit(**kwargs)(fn)
+        if kwargs["cache"]:
+            _guard(disp)
+        return disp
+
+    if len(args) == 1 and callable(args[0]) and not kwargs.keys() - {"cache"}:
+        return decorate(args[0])
+    if args:
+        raise TypeError("wmr_adrc.jit.njit takes keyword options only (no signatures)")
+    return decorate

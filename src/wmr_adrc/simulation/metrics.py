@@ -1,0 +1,209 @@
+"""Tracking metrics: streamed by the compiled loop, or computed from any logged run.
+
+Position error e(t) = ||(x_d - x, y_d - y)|| [m], sampled at the controller period T.
+Integrals use the rectangle rule over the held samples (the inputs are held over each
+sample), all samples of [0, duration] included:
+
+- ``rmse``: sqrt(mean e^2) over all samples (the root of the sample mean);
+  ``rmse_after``, ``max_error_after``: over t >= ``metrics.after``; ``final_error``: e at
+  the last sample.
+- ``iae`` = sum |e| T, ``ise`` = sum e^2 T, ``itae`` = sum t |e| T.
+- ``control_effort`` = sum (u1^2 + u2^2) T (u1 [m/s^2], u2 [rad/s], as in (13)).
+- ``tv_v``, ``tv_w``: total variation sum |v_k - v_{k-1}| of the speed and of w = u2.
+- ``peak_wheel_speed``: max |omega_r|, |omega_l| [rad/s], (2)-(3).
+- ``saturation_fraction``: fraction of samples in which the actuator stage limited the
+  command (``[actuator]``; 0 when unlimited).
+- FBADRC only: ``tau_rmse_after_x``, ``tau_rmse_after_y``: RMS of (ESO estimate - true
+  lumped disturbance tau of (33)) over t >= after [m/s^2].
+
+A diverged run (non-finite state or |x|, |y|, |v| beyond 1e6) has ``status =
+"diverged"``, ``t_fail`` (the sample time it was detected) and ``null`` metrics: a
+partial error figure would look better than the failure it hides.
+
+:func:`metrics_from_accumulators` reads the compiled loop's accumulators;
+:func:`metrics_from_trajectory` computes the same numbers from a time series with
+numpy, for a loop run anywhere (the physics plant, a robot's log), and is the
+independent check of the streamed ones in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wmr_adrc.simulation import kernel as K
+
+METRIC_KEYS = (
+    "rmse", "rmse_after", "max_error_after", "final_error", "iae", "ise", "itae",
+    "control_effort", "tv_v", "tv_w", "peak_wheel_speed", "saturation_fraction",
+)  # fmt: skip
+TAU_KEYS = ("tau_rmse_after_x", "tau_rmse_after_y")
+
+
+def after_index(after: float, sample_time: float) -> int:
+    """The first sample k (t_k = k T) counted in the ``*_after`` metrics: the first with t_k >= after."""
+    return int(math.ceil(after / sample_time - 1e-9))
+
+
+def metrics_from_accumulators(m: np.ndarray, controller: str) -> dict:
+    """Turn the kernel accumulators (float64[M_SIZE]) into the metrics dict."""
+    status = "ok" if m[K.M_STATUS] == 0.0 else "diverged"
+    n = m[K.M_NDONE]
+    na = m[K.M_NAFTER]
+    out: dict = {"status": status, "t_fail": None if status == "ok" else float(m[K.M_TFAIL])}
+    if status != "ok":
+        out.update({k: None for k in METRIC_KEYS})
+        if controller == "fbadrc":
+            out.update({k: None for k in TAU_KEYS})
+        return out
+    out.update(
+        rmse=math.sqrt(m[K.M_SSE] / n),
+        rmse_after=math.sqrt(m[K.M_SSE_AFTER] / na) if na else None,
+        max_error_after=float(m[K.M_MAX_AFTER]) if na else None,
+        final_error=float(m[K.M_FINAL]),
+        iae=float(m[K.M_IAE]),
+        ise=float(m[K.M_ISE]),
+        itae=float(m[K.M_ITAE]),
+        control_effort=float(m[K.M_EFFORT]),
+        tv_v=float(m[K.M_TV_V]),
+        tv_w=float(m[K.M_TV_W]),
+        peak_wheel_speed=float(m[K.M_PEAK_WHEEL]),
+        saturation_fraction=float(m[K.M_SAT] / n),
+    )
+    if controller == "fbadrc":
+        out["tau_rmse_after_x"] = math.sqrt(m[K.M_TAU_SSE_X] / na) if na else None
+        out["tau_rmse_after_y"] = math.sqrt(m[K.M_TAU_SSE_Y] / na) if na else None
+    return out
+
+
+def _rows(name: str, a, n: int, rows: int) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[0] < rows or a.shape[1] != n:
+        raise ValueError(f"{name}: must have shape ({rows}, {n}) (rows, samples), got {a.shape}")
+    return a
+
+
+def metrics_from_trajectory(
+    t,
+    pose,
+    reference,
+    *,
+    after: float = 0.0,
+    sample_time: float | None = None,
+    inputs=None,
+    commands=None,
+    wheel_speeds=None,
+    saturated=None,
+    tau=None,
+    tau_hat=None,
+) -> dict:
+    """The simulator's metrics from any logged run.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times [s], increasing.
+    pose : array_like, shape (2 or 3, n)
+        Measured or true position ``x, y`` [m] (a third row, the heading, is ignored).
+    reference : Reference or array_like, shape (2, n)
+        The reference object (evaluated at ``t``) or its positions ``x_d, y_d`` [m].
+    after : float
+        Start [s] of the ``*_after`` window (``[metrics] after``).
+    sample_time : float, optional
+        T [s] of the rectangle rule (default: the median step of ``t``).
+    inputs : array_like, shape (2, n), optional
+        ``u1`` [m/s^2], ``u2`` [rad/s] of (13), for ``control_effort``.
+    commands : array_like, shape (2, n), optional
+        ``v`` [m/s], ``w`` [rad/s] held over each sample, for ``tv_v``, ``tv_w``.
+    wheel_speeds : array_like, shape (2, n), optional
+        ``omega_r, omega_l`` [rad/s], for ``peak_wheel_speed``.
+    saturated : array_like, shape (n,), optional
+        1 where the actuator stage limited the command, for ``saturation_fraction``.
+    tau, tau_hat : array_like, shape (2, n), optional
+        True and estimated lumped disturbance (33) [m/s^2], for ``tau_rmse_after_*``.
+
+    Returns
+    -------
+    dict
+        ``status`` and the keys of :data:`METRIC_KEYS` (None where the data to compute
+        one was not given), plus :data:`TAU_KEYS` when ``tau`` and ``tau_hat`` are.
+        A non-finite pose gives ``status = "diverged"`` with ``t_fail`` and null metrics.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(5) * 0.5
+    >>> m = metrics_from_trajectory(t, np.zeros((2, 5)), np.vstack([np.full(5, 3.0), np.full(5, 4.0)]), after=1.0)
+    >>> m["rmse"], m["rmse_after"], m["iae"]
+    (5.0, 5.0, 12.5)
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size == 0:
+        raise ValueError(f"t: must be a non-empty 1-D array of times, got shape {t.shape}")
+    n = t.size
+    pose = _rows("pose", pose, n, 2)
+    if hasattr(reference, "derivatives"):
+        ref = reference.derivatives(t, 0)[0]
+    else:
+        ref = _rows("reference", reference, n, 2)
+    T = float(sample_time) if sample_time is not None else (float(np.median(np.diff(t))) if n > 1 else 1.0)
+    bad = ~np.all(np.isfinite(pose[:2]), axis=0)
+    if bad.any():
+        out: dict = {"status": "diverged", "t_fail": float(t[np.argmax(bad)])}
+        out.update({k: None for k in METRIC_KEYS})
+        if tau is not None and tau_hat is not None:
+            out.update({k: None for k in TAU_KEYS})
+        return out
+    e = np.hypot(ref[0] - pose[0], ref[1] - pose[1])
+    sel = t >= after - 1e-9 * T  # the samples from after_index(after, T) on, for t_k = k T
+    out = {
+        "status": "ok",
+        "t_fail": None,
+        "rmse": float(np.sqrt(np.mean(e**2))),
+        "rmse_after": float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else None,
+        "max_error_after": float(e[sel].max()) if sel.any() else None,
+        "final_error": float(e[-1]),
+        "iae": float(np.sum(e) * T),
+        "ise": float(np.sum(e**2) * T),
+        "itae": float(np.sum(t * e) * T),
+        "control_effort": None,
+        "tv_v": None,
+        "tv_w": None,
+        "peak_wheel_speed": None,
+        "saturation_fraction": None,
+    }
+    if inputs is not None:
+        u = _rows("inputs", inputs, n, 2)
+        out["control_effort"] = float(np.sum(u[0] ** 2 + u[1] ** 2) * T)
+    if commands is not None:
+        c = _rows("commands", commands, n, 2)
+        out["tv_v"] = float(np.sum(np.abs(np.diff(c[0]))))
+        out["tv_w"] = float(np.sum(np.abs(np.diff(c[1]))))
+    if wheel_speeds is not None:
+        w = _rows("wheel_speeds", wheel_speeds, n, 2)
+        out["peak_wheel_speed"] = float(np.max(np.abs(w[:2])))
+    if saturated is not None:
+        out["saturation_fraction"] = float(np.mean(np.asarray(saturated, dtype=float)))
+    if tau is not None and tau_hat is not None:
+        d = _rows("tau_hat", tau_hat, n, 2) - _rows("tau", tau, n, 2)
+        ok = sel.any()
+        out["tau_rmse_after_x"] = float(np.sqrt(np.mean(d[0, sel] ** 2))) if ok else None
+        out["tau_rmse_after_y"] = float(np.sqrt(np.mean(d[1, sel] ** 2))) if ok else None
+    return out
+
+
+def metrics_from_series(series: dict, sample_time: float, after: float, controller: str) -> dict:
+    """The metrics of a simulator record (its named columns), by :func:`metrics_from_trajectory`."""
+    s = series
+    fb = controller == "fbadrc"
+    m = metrics_from_trajectory(
+        s["t"], np.vstack([s["x"], s["y"]]), np.vstack([s["x_ref"], s["y_ref"]]), after=after,
+        sample_time=sample_time, inputs=np.vstack([s["u1"], s["u2"]]), commands=np.vstack([s["v"], s["w"]]),
+        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]), saturated=s["saturated"],
+        tau=np.vstack([s["tau_x"], s["tau_y"]]) if fb else None,
+        tau_hat=np.vstack([s["tau_hat_x"], s["tau_hat_y"]]) if fb else None,
+    )  # fmt: skip
+    m.pop("status")
+    m.pop("t_fail")
+    return m
