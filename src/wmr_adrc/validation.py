@@ -73,7 +73,7 @@ def _choices(cls, name: str) -> tuple | None:
     return typing.get_args(tp) if typing.get_origin(tp) is typing.Literal else None
 
 
-def _message(err: dict, cls) -> str:
+def _message(err: Any, cls) -> str:
     """One pydantic error as the project's phrase (without the key)."""
     kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
     names = [str(p) for p in err["loc"] if not isinstance(p, int)]
@@ -142,6 +142,7 @@ def _toml_name(cls, field_name: str) -> str:
 _T = typing.TypeVar("_T")
 
 
+@typing.dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, Field))
 def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
     """Class decorator: a frozen, self-validating settings dataclass for TOML section ``section``.
 
@@ -164,7 +165,7 @@ def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
 
         pcls.__init__ = __init__  # type: ignore[method-assign]
         pcls.__section__ = section  # type: ignore[attr-defined]
-        return pcls
+        return typing.cast(type[_T], pcls)
 
     return wrap
 

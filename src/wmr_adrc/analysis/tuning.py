@@ -230,7 +230,7 @@ def tune(scenario, target: float, noise_xy: float | None = None, *, max_command_
         out.append(TuningRound(design, p, measured))
         if not verify:
             break
-        m = measured.get("rmse_after") if measured.get("status") == "ok" else None
+        m = measured.get("rmse_after") if measured is not None and measured.get("status") == "ok" else None
         if m is not None and m <= target:
             break
         # missed: the model under-predicted (slip, v ~ 0, a transient still running at

@@ -121,9 +121,9 @@ def touches_reference(keys) -> bool:
 
 def base_scenario(base: dict, base_dir, scenario=None):
     """The validated Scenario of a base dict, built once per process (``scenario``: register this one)."""
-    key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir))
-    if "reference" not in base and scenario is not None:  # a code-built reference: only this object is it
-        key += (id(scenario),)
+    # a code-built reference (no table in ``base``): only this very object is it
+    own = id(scenario) if "reference" not in base and scenario is not None else 0
+    key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir), own)
     with BUILD_LOCK:
         s = _BASES.get(key)
         if s is None:

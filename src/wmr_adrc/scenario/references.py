@@ -90,8 +90,8 @@ def build_reference(
             keys = ("start", "goal", "start_speed", "goal_speed")
             check_keys("reference", d, ("kind", *keys, "duration"))
             _require(d, "hermite", keys)
-            speeds = [number(f"reference.{k}", d[k], positive=True) for k in ("start_speed", "goal_speed")]
-            ref = Hermite(_pose("reference.start", d["start"]), _pose("reference.goal", d["goal"]), *speeds, T())
+            s0, s1 = (number(f"reference.{k}", d[k], positive=True) for k in ("start_speed", "goal_speed"))
+            ref = Hermite(_pose("reference.start", d["start"]), _pose("reference.goal", d["goal"]), s0, s1, T())
         elif kind == "circle":
             check_keys(
                 "reference", d, ("kind", "center", "radius", "speed", "start_angle_deg", "clockwise", "duration")

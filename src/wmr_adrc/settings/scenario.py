@@ -18,7 +18,6 @@ from typing import Annotated, Any
 
 from pydantic import Field
 
-from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.params import Robot, Slip
@@ -27,7 +26,7 @@ from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial,
 from wmr_adrc.trajectories.base import Reference
 from wmr_adrc.validation import Positive, check_keys, number, settings, table
 
-_DEFAULT_CONTROLLERS = tuple(CONTROLLER_KINDS)
+_DEFAULT_CONTROLLERS: tuple[ControllerName, ...] = ("fbtc", "fsmc", "fbadrc")
 
 
 def _whole_multiple(key: str, value: float, unit: float, unit_name: str) -> None:
@@ -157,9 +156,10 @@ class Scenario:
     def __post_init__(self):
         if self.sample_time is None:
             object.__setattr__(self, "sample_time", self.dt)
-        _whole_multiple("sample_time", self.sample_time, self.dt, "dt")
-        if self.sample_time > self.duration:
-            raise ConfigError(f"sample_time: must not exceed duration = {self.duration:g}, got {self.sample_time:g}")
+        T = self.period
+        _whole_multiple("sample_time", T, self.dt, "dt")
+        if T > self.duration:
+            raise ConfigError(f"sample_time: must not exceed duration = {self.duration:g}, got {T:g}")
         if not self.controllers:
             raise ConfigError(f"controllers: must be a non-empty list of {', '.join(_DEFAULT_CONTROLLERS)}")
         if len(set(self.controllers)) != len(self.controllers):
@@ -171,7 +171,7 @@ class Scenario:
             raise ConfigError(f"metrics.after: must be < duration = {self.duration:g}, got {self.metrics.after:g}")
         if self.sensor.measurement_period is not None:
             _whole_multiple(
-                "sensor.measurement_period", self.sensor.measurement_period, self.sample_time, "sample_time"
+                "sensor.measurement_period", self.sensor.measurement_period, T, "sample_time"
             )
         ref = check_reference(self.reference)
         if not getattr(ref, "defined_beyond_duration", False) and ref.duration < self.duration * (1 - 1e-12):
@@ -186,7 +186,7 @@ class Scenario:
             ControllerSettings(
                 reference=ref,
                 robot=self.robot,
-                sample_time=self.sample_time,
+                sample_time=T,
                 gains=self.gains,
                 observer=self.observer,
                 actuator=self.actuator,
@@ -195,14 +195,19 @@ class Scenario:
 
     # ---- derived
     @property
+    def period(self) -> float:
+        """The controller period T [s] (``sample_time``, which defaults to ``dt``)."""
+        return self.dt if self.sample_time is None else self.sample_time
+
+    @property
     def n_samples(self) -> int:
         """Controller samples in [0, duration], both ends included."""
-        return int(round(self.duration / self.sample_time)) + 1
+        return int(round(self.duration / self.period)) + 1
 
     @property
     def substeps(self) -> int:
         """RK4 steps per controller sample (``sample_time / dt``, a whole number)."""
-        return int(round(self.sample_time / self.dt))
+        return int(round(self.period / self.dt))
 
     @property
     def controller_settings(self) -> ControllerSettings:

@@ -13,13 +13,12 @@ from typing import Annotated, Literal
 
 from pydantic import BeforeValidator
 
-from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import OBSERVER_FORMS
 from wmr_adrc.observers.extended import OBSERVER_KINDS
 from wmr_adrc.validation import Count, NonNegative, Numbers, Positive, settings
 
-ControllerName = Literal[tuple(CONTROLLER_KINDS)]  # type: ignore[valid-type]
+ControllerName = Literal["fbtc", "fsmc", "fbadrc"]  # the keys of CONTROLLER_KINDS (a test checks they agree)
 
 
 def _one_or_many(value):
