@@ -6,9 +6,11 @@ axle midpoint, the point whose pose the controllers track (x, y of (1)).
 
 Layout (body frame: x forward, y left, z up; the right wheel at y = -b):
 
-- ``chassis``: a box of ``chassis_mass`` whose centre lies 6 cm ahead of the axle, so the
-  frictionless ``caster`` sphere (0.1 kg, 18 cm ahead) carries part of the weight and
-  the robot cannot pitch over;
+- ``chassis``: a box of ``chassis_mass`` centred over the axle, so the wheels carry the
+  whole weight; two frictionless casters (spheres of 0.05 kg, 12 cm ahead and behind)
+  hang 1 mm above the floor and catch the chassis when it pitches by 0.5 deg (a single
+  caster would let motor torque flip the chassis over: at 1.5 N m per wheel the
+  reaction exceeds the weight's moment);
 - ``wheel_r``, ``wheel_l``: cylinders of ``wheel_mass``, radius r, ``wheel_width`` wide,
   on hinges about y (a positive wheel speed drives the robot forward);
 - the floor: a plane of sliding friction ``friction`` (MuJoCo takes the larger of the two
@@ -24,10 +26,11 @@ Solver: ``timestep``, implicitfast integrator, elliptic friction cones.
 from __future__ import annotations
 
 CHASSIS_SIZE = (0.15, 0.12, 0.04)  # box half sizes [m]: 30 x 24 x 8 cm
-CHASSIS_OFFSET = (0.06, 0.0, 0.03)  # box centre from the axle midpoint [m]
-CASTER_X = 0.18  # caster centre ahead of the axle [m]
+CHASSIS_OFFSET = (0.0, 0.0, 0.03)  # box centre from the axle midpoint [m]
+CASTER_X = 0.12  # caster centres ahead of and behind the axle [m]
 CASTER_RADIUS = 0.02
-CASTER_MASS = 0.1
+CASTER_GAP = 0.001  # casters' clearance above the floor [m]
+CASTER_MASS = 0.05
 GRAVITY = 9.81
 
 
@@ -45,7 +48,7 @@ def robot_mjcf(robot, physics) -> str:
         chassis_half_width = 0.8 * (b - hw)  # keep the box between the wheels
     else:
         chassis_half_width = CHASSIS_SIZE[1]
-    cz = -(r - CASTER_RADIUS)  # caster centre below the axle, touching the floor
+    cz = -(r - CASTER_RADIUS - CASTER_GAP)  # caster centres below the axle, just clear of the floor
     mu = _f(p.friction)
     tau = _f(p.motor_torque)
     if p.wheel_loop == "pi":
@@ -79,7 +82,9 @@ def robot_mjcf(robot, physics) -> str:
       <freejoint name="base"/>
       <geom name="chassis" type="box" size="{_f(sx)} {_f(chassis_half_width)} {_f(sz)}"
             pos="{_f(ox)} 0 {_f(oz)}" mass="{_f(p.chassis_mass)}" contype="0" conaffinity="0"/>
-      <geom name="caster" type="sphere" size="{_f(CASTER_RADIUS)}" pos="{_f(CASTER_X)} 0 {_f(cz)}"
+      <geom name="caster_front" type="sphere" size="{_f(CASTER_RADIUS)}" pos="{_f(CASTER_X)} 0 {_f(cz)}"
+            mass="{_f(CASTER_MASS)}" condim="1" priority="1" friction="0 0 0"/>
+      <geom name="caster_rear" type="sphere" size="{_f(CASTER_RADIUS)}" pos="{_f(-CASTER_X)} 0 {_f(cz)}"
             mass="{_f(CASTER_MASS)}" condim="1" priority="1" friction="0 0 0"/>
 {wheels}
     </body>

@@ -5,7 +5,7 @@ is checked in ``__post_init__`` with a one-line :class:`~wmr_adrc.errors.ConfigE
 naming the key as in TOML (``physics.friction: must be > 0, got -1``).
 
 The defaults are the robot measured in issue 10: box chassis 4 kg, two cylinder wheels
-0.3 kg and 3 cm wide, a 0.1 kg frictionless caster (4.7 kg in all), 1 ms step, wheel
+0.3 kg and 3 cm wide, two frictionless casters of 0.05 kg (4.7 kg in all), 1 ms step, wheel
 speeds held by a 1 kHz PI loop on torque motors of at most 1.5 N m.
 """
 
@@ -76,7 +76,7 @@ class Physics:
     wheel_loop: str = "pi"
     wheel_kp: float = 1.0
     wheel_ki: float = 20.0
-    wheel_kv: float = 1.0
+    wheel_kv: float = 10.0
     motor_torque: float = 1.5
     disturbance: str = "floor"
     drag: float = 1.0
