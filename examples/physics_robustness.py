@@ -1,0 +1,93 @@
+"""The physics-robustness study of issue 10 (item 4), as a script: a grid on the MuJoCo plant.
+
+Grid: wheel-floor friction x wind drag k [N s/m] x the three controllers, on a circle
+(R 1.5 m, 0.5 m/s) and on ``paper-hermite`` started on its reference, with the wind of
+(60) (1.5 + 2.5 sin 4t m/s on both axes) acting as a force F = k (Delta - v_body) on the
+chassis (``physics.disturbance = "force"``), no slip model (slip comes from contact).
+Two settings per cell: the paper's (no actuator limits) and "traction-aware", which today
+can only mean the existing wheel-acceleration limit ``max_wheel_accel = mu g / r`` (it
+bounds the tangential acceleration; the friction-circle limit ``[actuator] max_accel`` on
+v' and v w together needs a hook in ``controllers/laws.py``, not built yet). FSMC uses a
+boundary layer of 0.3 (sign() is not realisable on motors).
+
+Prints one row per (reference, friction, drag, settings): rmse_after [m] of each
+controller, or ``div`` when the run diverged, then how often FBADRC <= FBTC and whether
+FBADRC diverged where FBTC held.
+
+Run: ``python examples/physics_robustness.py [--full] [--duration S]``. The default grid is
+reduced (friction 0.1, 1; drag 0, 1); ``--full`` runs friction 0.05, 0.1, 0.2, 0.5, 1 x
+drag 0, 0.5, 1, 2 (160 runs per setting).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+
+import numpy as np
+
+from wmr_adrc.physics import simulate_physics
+from wmr_adrc.scenario import load_scenario, scenario_from_dict
+from wmr_adrc.settings.physics import Physics
+from wmr_adrc.trajectories.base import Reference
+
+CONTROLLERS = ("fbtc", "fsmc", "fbadrc")
+WIND_60 = {"offset": 1.5, "amplitude": 2.5, "frequency": 4.0}
+NO_SLIP = {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0}
+
+
+class Circle(Reference):
+    """Counter-clockwise circle of radius R at speed V, from the origin heading +x."""
+
+    def __init__(self, radius: float, speed: float, duration: float):
+        self.R, self.w, self.duration = radius, speed / radius, duration
+
+    def _derivatives(self, t):
+        R, w = self.R, self.w
+        s, c = np.sin(w * t), np.cos(w * t)
+        return np.array([[R * s, R * (1 - c)], [R * w * c, R * w * s], [-R * w * w * s, R * w * w * c],
+                         [-R * w**3 * c, R * w**3 * s]])  # fmt: skip
+
+
+def scenarios(duration: float, actuator: dict):
+    base = {"slip": NO_SLIP, "disturbance": {"x": WIND_60, "y": WIND_60}, "actuator": actuator}
+    d = {"name": "circle", "duration": duration, "dt": 0.001, "sample_time": 0.001,
+         "reference": {"kind": "polynomial", "x": [0.0], "y": [0.0]}, "gains": {"smc_boundary": 0.3},
+         "metrics": {"after": min(2.0, duration / 2)}, **base}  # fmt: skip
+    yield "circle", scenario_from_dict(d, reference=Circle(1.5, 0.5, duration))
+    h = load_scenario("paper-hermite").to_dict()
+    h.update(initial={}, duration=duration, **base)
+    h["reference"]["duration"] = 10.0  # the paper's path, cut at the study's duration
+    h["gains"]["smc_boundary"] = 0.3
+    h["metrics"]["after"] = min(2.0, duration / 2)
+    yield "paper-hermite", scenario_from_dict(h)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--full", action="store_true")
+    ap.add_argument("--duration", type=float, default=10.0)
+    a = ap.parse_args(argv)
+    frictions = (0.05, 0.1, 0.2, 0.5, 1.0) if a.full else (0.1, 1.0)
+    drags = (0.0, 0.5, 1.0, 2.0) if a.full else (0.0, 1.0)
+    print(f"{'reference':14s} {'mu':>5s} {'k':>4s} {'settings':9s} " + " ".join(f"{c:>8s}" for c in CONTROLLERS))
+    cells = wins = bad = 0
+    for mu, k in itertools.product(frictions, drags):
+        phys = Physics(friction=mu, disturbance="force", drag=k)
+        for label, act in (("paper", {}), ("traction", {"max_wheel_accel": mu * 9.81 / 0.1})):
+            for name, s in scenarios(a.duration, act):
+                rm = {}
+                for c in CONTROLLERS:
+                    m = simulate_physics(s, c, phys).metrics
+                    rm[c] = m["rmse_after"] if m["status"] == "ok" else None
+                cells += 1
+                f, b = rm["fbtc"], rm["fbadrc"]
+                wins += f is not None and b is not None and b <= f
+                bad += f is not None and b is None
+                row = " ".join(f"{'div' if rm[c] is None else format(rm[c], '.4f'):>8s}" for c in CONTROLLERS)
+                print(f"{name:14s} {mu:5.2f} {k:4.1f} {label:9s} {row}")
+    print(f"FBADRC rmse_after <= FBTC's in {wins} of {cells} cells; FBADRC diverged where FBTC held in {bad}")
+
+
+if __name__ == "__main__":
+    main()
