@@ -11,8 +11,9 @@ v' and v w together needs a hook in ``controllers/laws.py``, not built yet). FSM
 boundary layer of 0.3 (sign() is not realisable on motors).
 
 Prints one row per (reference, friction, drag, settings): rmse_after [m] of each
-controller, or ``div`` when the run diverged, then how often FBADRC <= FBTC and whether
-FBADRC diverged where FBTC held.
+controller, or ``div`` when the run diverged; then per (settings, friction) how often
+FBADRC's rmse_after <= FBTC's, and in how many cells FBADRC lost the path (diverged or
+rmse_after > LOST = 0.5 m) where FBTC held it.
 
 Run: ``python examples/physics_robustness.py [--full] [--duration S]``. The default grid is
 reduced (friction 0.1, 1; drag 0, 1); ``--full`` runs friction 0.05, 0.1, 0.2, 0.5, 1 x
@@ -34,6 +35,7 @@ from wmr_adrc.trajectories.base import Reference
 CONTROLLERS = ("fbtc", "fsmc", "fbadrc")
 WIND_60 = {"offset": 1.5, "amplitude": 2.5, "frequency": 4.0}
 NO_SLIP = {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0}
+LOST = 0.5  # rmse_after [m] beyond which a run has lost the path
 
 
 class Circle(Reference):
@@ -71,7 +73,7 @@ def main(argv=None) -> None:
     frictions = (0.05, 0.1, 0.2, 0.5, 1.0) if a.full else (0.1, 1.0)
     drags = (0.0, 0.5, 1.0, 2.0) if a.full else (0.0, 1.0)
     print(f"{'reference':14s} {'mu':>5s} {'k':>4s} {'settings':9s} " + " ".join(f"{c:>8s}" for c in CONTROLLERS))
-    cells = wins = bad = 0
+    tally: dict = {}
     for mu, k in itertools.product(frictions, drags):
         phys = Physics(friction=mu, disturbance="force", drag=k)
         for label, act in (("paper", {}), ("traction", {"max_wheel_accel": mu * 9.81 / 0.1})):
@@ -80,13 +82,18 @@ def main(argv=None) -> None:
                 for c in CONTROLLERS:
                     m = simulate_physics(s, c, phys).metrics
                     rm[c] = m["rmse_after"] if m["status"] == "ok" else None
-                cells += 1
                 f, b = rm["fbtc"], rm["fbadrc"]
-                wins += f is not None and b is not None and b <= f
-                bad += f is not None and b is None
+                t = tally.setdefault((label, mu), [0, 0, 0])
+                t[0] += 1
+                t[1] += f is not None and b is not None and b <= f
+                t[2] += (f is not None and f <= LOST) and (b is None or b > LOST)
                 row = " ".join(f"{'div' if rm[c] is None else format(rm[c], '.4f'):>8s}" for c in CONTROLLERS)
                 print(f"{name:14s} {mu:5.2f} {k:4.1f} {label:9s} {row}")
-    print(f"FBADRC rmse_after <= FBTC's in {wins} of {cells} cells; FBADRC diverged where FBTC held in {bad}")
+    print(f"\n{'settings':9s} {'mu':>5s} {'cells':>5s} {'FBADRC<=FBTC':>12s} {'FBADRC lost, FBTC held':>22s}")
+    for (label, mu), (n, wins, lost) in tally.items():
+        print(f"{label:9s} {mu:5.2f} {n:5d} {wins:12d} {lost:22d}")
+    n, wins, lost = (sum(t[i] for t in tally.values()) for i in range(3))
+    print(f"{'all':9s} {'':5s} {n:5d} {wins:12d} {lost:22d}")
 
 
 if __name__ == "__main__":
