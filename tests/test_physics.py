@@ -189,6 +189,8 @@ def test_refuses_slip_and_a_timestep_that_does_not_divide_the_sample():
         simulate_physics(circle(duration=1.0, slip={"mu_t": 0.0, "mu_s": 0.2, "mu_w": 0.0}), "fbtc")
     with pytest.raises(ConfigError, match=r"^physics\.timestep: sample_time = 0.001 must be a whole multiple"):
         simulate_physics(circle(duration=1.0), "fbtc", Physics(timestep=0.0007))
+    with pytest.raises(ConfigError, match=r"^sensor\.delay_samples: not supported by the physics plant, got 2$"):
+        simulate_physics(circle(duration=1.0, sensor={"delay_samples": 2}), "fbtc")
 
 
 def test_writes_the_model_it_used(tmp_path):

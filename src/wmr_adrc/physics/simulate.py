@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from wmr_adrc.controllers.base import make_controller
+from wmr_adrc.controllers.laws import OUT_SIZE, OUT_V
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.engine import PhysicsModel
@@ -38,15 +39,7 @@ def check_scenario(scenario, physics: Physics) -> None:
 def disturbance_at_steps(scenario, n_steps: int, h: float) -> np.ndarray:
     """(Delta_x, Delta_y) [m/s] at every MuJoCo step time 0, h, ..., n_steps h: shape (n_steps + 1, 2)."""
     t = np.arange(n_steps + 1) * h
-    out = np.empty((n_steps + 1, 2))
-    for i, sig in enumerate((scenario.disturbance_x, scenario.disturbance_y)):
-        s = sig.pack()
-        val = s[0] + s[1] * t
-        for j in range(int(s[2])):
-            a, f, p = s[3 + 3 * j : 6 + 3 * j]
-            val = val + a * np.sin(f * t + p)
-        out[:, i] = val
-    return out
+    return np.ascontiguousarray(np.column_stack([scenario.disturbance_x(t), scenario.disturbance_y(t)]))
 
 
 def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | None = None,
@@ -89,8 +82,8 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
     st = np.zeros(L.ST_SIZE)
     n = ctl.obs.order
     zh, work = np.zeros(n), np.zeros(n)
-    out = np.zeros(len(ctl._out))
-    out[:] = ctl._out  # reset's output vector: v0, and w0 = 0 (the robot starts without turning)
+    out = np.zeros(OUT_SIZE)
+    out[OUT_V] = ic.v  # as reset(): v0, and w0 = 0 applied before the first sample (the robot starts straight)
     pi, floor = np.zeros(2), np.zeros(2)
     pp = pm.pp.copy()
     arrays = pm.loop_arrays()
