@@ -13,7 +13,9 @@ boundary layer of 0.3 (sign() is not realisable on motors).
 Prints one row per (reference, friction, drag, settings): rmse_after [m] of each
 controller, or ``div`` when the run diverged; then per (settings, friction) how often
 FBADRC's rmse_after <= FBTC's, and in how many cells FBADRC lost the path (diverged or
-rmse_after > LOST = 0.5 m) where FBTC held it.
+rmse_after > #: R 1.5 m at 0.5 m/s, counter-clockwise from the origin heading +x
+CIRCLE = {"kind": "circle", "center": [0.0, 1.5], "radius": 1.5, "speed": 0.5, "start_angle_deg": -90.0}
+LOST = 0.5 m) where FBTC held it.
 
 Run: ``python examples/physics_robustness.py [--full] [--duration S]``. The default grid is
 reduced (friction 0.1, 1; drag 0, 1); ``--full`` runs friction 0.05, 0.1, 0.2, 0.5, 1 x
@@ -25,38 +27,24 @@ from __future__ import annotations
 import argparse
 import itertools
 
-import numpy as np
-
 from wmr_adrc.physics import simulate_physics
 from wmr_adrc.scenario import load_scenario, scenario_from_dict
 from wmr_adrc.settings.physics import Physics
-from wmr_adrc.trajectories.base import Reference
 
 CONTROLLERS = ("fbtc", "fsmc", "fbadrc")
 WIND_60 = {"offset": 1.5, "amplitude": 2.5, "frequency": 4.0}
 NO_SLIP = {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0}
+#: R 1.5 m at 0.5 m/s, counter-clockwise from the origin heading +x
+CIRCLE = {"kind": "circle", "center": [0.0, 1.5], "radius": 1.5, "speed": 0.5, "start_angle_deg": -90.0}
 LOST = 0.5  # rmse_after [m] beyond which a run has lost the path
-
-
-class Circle(Reference):
-    """Counter-clockwise circle of radius R at speed V, from the origin heading +x."""
-
-    def __init__(self, radius: float, speed: float, duration: float):
-        self.R, self.w, self.duration = radius, speed / radius, duration
-
-    def _derivatives(self, t):
-        R, w = self.R, self.w
-        s, c = np.sin(w * t), np.cos(w * t)
-        return np.array([[R * s, R * (1 - c)], [R * w * c, R * w * s], [-R * w * w * s, R * w * w * c],
-                         [-R * w**3 * c, R * w**3 * s]])  # fmt: skip
 
 
 def scenarios(duration: float, actuator: dict):
     base = {"slip": NO_SLIP, "disturbance": {"x": WIND_60, "y": WIND_60}, "actuator": actuator}
     d = {"name": "circle", "duration": duration, "dt": 0.001, "sample_time": 0.001,
-         "reference": {"kind": "polynomial", "x": [0.0], "y": [0.0]}, "gains": {"smc_boundary": 0.3},
+         "reference": CIRCLE, "gains": {"smc_boundary": 0.3},
          "metrics": {"after": min(2.0, duration / 2)}, **base}  # fmt: skip
-    yield "circle", scenario_from_dict(d, reference=Circle(1.5, 0.5, duration))
+    yield "circle", scenario_from_dict(d)
     h = load_scenario("paper-hermite").to_dict()
     h.update(initial={}, duration=duration, **base)
     h["reference"]["duration"] = 10.0  # the paper's path, cut at the study's duration

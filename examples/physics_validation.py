@@ -14,7 +14,7 @@ Run: ``python examples/physics_validation.py``.
 from __future__ import annotations
 
 import numpy as np
-from physics_robustness import NO_SLIP, Circle
+from physics_robustness import CIRCLE, NO_SLIP
 
 from wmr_adrc.physics import simulate_physics
 from wmr_adrc.scenario import load_scenario, scenario_from_dict
@@ -28,9 +28,9 @@ FLOOR = {"x": AXIS, "y": AXIS}
 def scenario(name: str, disturbance: dict):
     if name == "circle":
         d = {"name": "circle", "duration": 8.0, "dt": 0.001, "sample_time": 0.001, "slip": NO_SLIP,
-             "disturbance": disturbance, "reference": {"kind": "polynomial", "x": [0.0], "y": [0.0]},
+             "disturbance": disturbance, "reference": CIRCLE,
              "gains": {"smc_boundary": 0.3}}  # fmt: skip
-        return scenario_from_dict(d, reference=Circle(1.5, 0.5, 8.0))
+        return scenario_from_dict(d)
     d = load_scenario("paper-hermite").to_dict()
     d.update(initial={}, slip=NO_SLIP, disturbance=disturbance)
     d["gains"]["smc_boundary"] = 0.3

@@ -1,33 +1,11 @@
-"""Scenarios of the physics-plant tests: a circle reference and paper-hermite started on its reference."""
+"""Scenarios of the physics-plant tests: a circle and paper-hermite started on its reference."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from wmr_adrc.scenario import load_scenario, scenario_from_dict
-from wmr_adrc.trajectories.base import Reference
 
 CALM = {"x": {"offset": 0.0}, "y": {"offset": 0.0}}
 NO_SLIP = {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0}
-
-
-class CircleRef(Reference):
-    """Counter-clockwise circle of radius R [m] at speed V [m/s], from the origin heading +x."""
-
-    def __init__(self, radius: float, speed: float, duration: float):
-        self.R = radius
-        self.w = speed / radius
-        self.duration = duration
-
-    def _derivatives(self, t):
-        R, w = self.R, self.w
-        s, c = np.sin(w * t), np.cos(w * t)
-        out = np.empty((4, 2, t.size))
-        out[0, 0], out[0, 1] = R * s, R * (1.0 - c)
-        out[1, 0], out[1, 1] = R * w * c, R * w * s
-        out[2, 0], out[2, 1] = -R * w**2 * s, R * w**2 * c
-        out[3, 0], out[3, 1] = -R * w**3 * c, R * w**3 * s
-        return out
 
 
 def circle(duration=8.0, radius=1.5, speed=0.5, disturbance=None, gains=None, **extra):
@@ -35,11 +13,13 @@ def circle(duration=8.0, radius=1.5, speed=0.5, disturbance=None, gains=None, **
     d = {
         "name": "circle", "duration": duration, "dt": 0.001, "sample_time": 0.001,
         "controllers": ["fbtc", "fsmc", "fbadrc"], "slip": NO_SLIP, "disturbance": disturbance or CALM,
-        "reference": {"kind": "polynomial", "x": [0.0], "y": [0.0]},  # replaced by the circle below
+        # counter-clockwise from the origin, heading +x
+        "reference": {"kind": "circle", "center": [0.0, radius], "radius": radius, "speed": speed,
+                      "start_angle_deg": -90.0},
         "gains": {"smc_boundary": 0.3, **(gains or {})}, "metrics": {"after": min(2.0, 0.5 * duration)},
     }  # fmt: skip
     d.update(extra)
-    return scenario_from_dict(d, reference=CircleRef(radius, speed, duration))
+    return scenario_from_dict(d)
 
 
 def hermite(duration=10.0, disturbance=None, gains=None):

@@ -37,7 +37,9 @@ T = 0.001
         ({"motor_torque": "1.5"}, "physics.motor_torque: must be a number, got '1.5'"),
         ({"wheel_loop": "pid"}, "physics.wheel_loop: must be one of pi, servo, got 'pid'"),
         ({"disturbance": "wind"}, "physics.disturbance: must be one of floor, force, got 'wind'"),
-        ({"timestep": 0.02}, "physics.timestep: must be <= 0.01 s for stable wheel contact, got 0.02"),
+        ({"timestep": 0.02}, "physics.timestep: must be <= 0.01, got 0.02"),
+        ({"mass": 4.0}, "physics.mass: unknown key (allowed: chassis_mass, disturbance, drag, friction, motor_torque, "
+                        "timestep, wheel_ki, wheel_kp, wheel_kv, wheel_loop, wheel_mass, wheel_width)"),
     ],
 )
 def test_physics_settings_refuse_bad_values_naming_the_key(kwargs, message):
@@ -46,13 +48,11 @@ def test_physics_settings_refuse_bad_values_naming_the_key(kwargs, message):
     assert str(exc.value) == message
 
 
-def test_physics_from_table_refuses_unknown_keys_and_plant_kind():
-    assert Physics.from_dict({"friction": 0.1, "drag": 2}) == Physics(friction=0.1, drag=2.0)
-    with pytest.raises(ConfigError, match=r"^physics\.mass: unknown key"):
-        Physics.from_dict({"mass": 4.0})
-    assert Plant().kind == "kinematic" and Plant("mujoco").kind == "mujoco"
+def test_physics_from_table_and_plant_kind():
+    assert Physics(**{"friction": 0.1, "drag": 2}) == Physics(friction=0.1, drag=2.0)  # ints are numbers
+    assert Plant().kind == "kinematic" and Plant(kind="mujoco").kind == "mujoco"
     with pytest.raises(ConfigError, match=r"^plant\.kind: must be one of kinematic, mujoco, got 'bullet'$"):
-        Plant("bullet")
+        Plant(kind="bullet")
 
 
 # ------------------------------------------------------------------ MJCF
