@@ -204,3 +204,34 @@ def test_writes_the_model_it_used(tmp_path):
     head = (tmp_path / "fbtc.csv").read_text().splitlines()
     assert head[0].split(",") == list(COLUMNS) and len(head) == 1 + len(res.series["t"])
     assert set(res.metrics) >= {"rmse_after", "slip_ratio_rms", "slip_ratio_max", "wall_s"}
+
+
+def test_a_robot_holding_its_wheels_rides_the_moving_floor():
+    """Wheels held at zero speed: the robot moves with the floor, x(t) = int Delta = 0.3 t + 0.1 (1 - cos 2t).
+
+    An independent check of the floor-frame construction (gravity tilted by -Delta').
+    """
+    n = 2001
+    t = np.arange(n) * T
+    delta = np.column_stack([0.3 + 0.2 * np.sin(2 * t), np.zeros(n)])
+    S = drive_wheels(RobotParams(), Physics(), np.zeros((n, 2)), T, disturbance=delta)
+    ride = 0.3 * t + 0.1 * (1 - np.cos(2 * t))
+    np.testing.assert_allclose(S["floor_x"], ride, atol=1e-6)
+    # the PI loop lets the wheels give by ~1 mm as the floor starts accelerating (0.4 m/s^2 at t = 0)
+    np.testing.assert_allclose(S["x"], ride, atol=2.5e-3)
+    assert np.abs(S["y"]).max() < 1e-3 and np.abs(S["v_meas"]).max() < 0.03  # at rest on the floor
+
+
+def test_wind_pushes_along_delta_and_is_resisted_by_friction():
+    """F = k (Delta - v): at friction 0.01 a 1 m/s wind along +x slides a robot with held wheels along +x.
+
+    Net force k Delta - mu m g = 2 - 0.46 N at rest, so x(1 s) is near (2 - 0.46) / 4.7 / 2 = 0.16 m
+    (less as v grows: F falls with v); at friction 1 the wheels hold it (2 N < mu m g).
+    """
+    n = 1001
+    wind = np.tile([1.0, 0.0], (n, 1))
+    S = drive_wheels(RobotParams(), Physics(friction=0.01, disturbance="force", drag=2.0), np.zeros((n, 2)), T,
+                     disturbance=wind)  # fmt: skip
+    assert 0.10 < S["x"][-1] < 0.17 and abs(S["y"][-1]) < 1e-3
+    S = drive_wheels(RobotParams(), Physics(disturbance="force", drag=2.0), np.zeros((n, 2)), T, disturbance=wind)
+    assert abs(S["x"][-1]) < 0.005
