@@ -235,3 +235,16 @@ def test_wind_pushes_along_delta_and_is_resisted_by_friction():
     assert 0.10 < S["x"][-1] < 0.17 and abs(S["y"][-1]) < 1e-3
     S = drive_wheels(RobotParams(), Physics(disturbance="force", drag=2.0), np.zeros((n, 2)), T, disturbance=wind)
     assert abs(S["x"][-1]) < 0.005
+
+
+def test_runs_in_threads_equal_runs_in_turn():
+    """The compiled loop releases the GIL; each run has its own MjData, so threads change no number."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    s = circle(duration=1.0, disturbance=FLOOR)
+    alone = {c: simulate_physics(s, c).series for c in CONTROLLERS}
+    with ThreadPoolExecutor(3) as pool:
+        together = dict(zip(CONTROLLERS, pool.map(lambda c: simulate_physics(s, c).series, CONTROLLERS)))
+    for c in CONTROLLERS:
+        for col in COLUMNS:
+            assert np.array_equal(alone[c][col], together[c][col]), (c, col)

@@ -214,7 +214,8 @@ def upright(qpos):
     return 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])
 
 
-@njit(cache=True)
+# nogil: runs in threads proceed in parallel (each on its own MjData; mj_step needs no GIL)
+@njit(cache=True, nogil=True)
 def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0, cp, cs, ref, delta, noise,
                 obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work, out, pi, floor, rec, st):  # fmt: skip
     """Run ``pp[PP_NSAMPLES]`` controller samples; one row of ``rec`` (N, N_COLUMNS) per sample.
@@ -311,7 +312,7 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
         row[C_TQ_L] = act_force[1]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def open_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0, targets, delta, pi, floor, rec):
     """Drive the wheels open loop: targets (N, 2) [rad/s] at the samples, ramped in between.
 
