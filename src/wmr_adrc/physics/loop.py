@@ -40,7 +40,6 @@ realises it; the last sample repeats the one before).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.controllers.laws import (
     OUT_NU1,
@@ -53,6 +52,7 @@ from wmr_adrc.controllers.laws import (
     OUT_ZX,
     controller_step_cs,
 )
+from wmr_adrc.jit import njit
 from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
 
 COLUMNS = (
@@ -105,26 +105,26 @@ ST_NDONE = 2
 ST_SIZE = 3
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def wrap_angle(a):
     """a mapped into [-pi, pi)."""
     return a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def quat_yaw(qw, qx, qy, qz):
     """Yaw [rad] of the unit quaternion (w, x, y, z): the heading of the body x axis."""
     return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def slip_ratio(r_omega, v_ground):
     """(r omega - v) / max(|r omega|, |v|, SLIP_SPEED_FLOOR): > 0 spinning, < 0 skidding."""
     den = max(max(abs(r_omega), abs(v_ground)), SLIP_SPEED_FLOOR)
     return (r_omega - v_ground) / den
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def measure(qvel, th, pp, row):
     """Write the measured physics columns (velocities over the floor, slip) into ``row``."""
     r = pp[PP_R]
@@ -150,7 +150,7 @@ def measure(qvel, th, pp, row):
     row[C_SR_L] = slip_ratio(r * wl, v_fwd - b * w_yaw)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def advance(step, ma, da, qvel, ctrl, xfrc, gravity, pp, delta, g0, wr0, wr1, wl0, wl1, pi, floor):
     """One controller sample of MuJoCo steps, wheel targets ramping wr0 -> wr1, wl0 -> wl1.
 
@@ -200,7 +200,7 @@ def advance(step, ma, da, qvel, ctrl, xfrc, gravity, pp, delta, g0, wr0, wr1, wl
             floor[1] += 0.5 * h * (delta[g, 1] + delta[g + 1, 1])
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def read_pose(qpos, floor, th_prev):
     """World pose ``(x, y, theta)`` of the axle midpoint; theta continuous from th_prev."""
     yaw = quat_yaw(qpos[3], qpos[4], qpos[5], qpos[6])
@@ -208,14 +208,14 @@ def read_pose(qpos, floor, th_prev):
     return qpos[0] + floor[0], qpos[1] + floor[1], th
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def upright(qpos):
     """z component of the chassis' z axis (1 level, < 0.5 tipped past 60 deg)."""
     return 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])
 
 
 # nogil: runs in threads proceed in parallel (each on its own MjData; mj_step needs no GIL)
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0, cp, cs, ref, delta, noise,
                 obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work, out, pi, floor, rec, st):  # fmt: skip
     """Run ``pp[PP_NSAMPLES]`` controller samples; one row of ``rec`` (N, N_COLUMNS) per sample.
@@ -312,7 +312,7 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
         row[C_TQ_L] = act_force[1]
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def open_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0, targets, delta, pi, floor, rec):
     """Drive the wheels open loop: targets (N, 2) [rad/s] at the samples, ramped in between.
 

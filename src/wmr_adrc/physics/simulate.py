@@ -9,13 +9,21 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.controllers.base import make_controller
 from wmr_adrc.controllers.laws import OUT_SIZE, OUT_V
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.engine import PhysicsModel
 from wmr_adrc.settings.physics import Physics
-from wmr_adrc.simulation.setup import initial_condition, reference_samples, sensor_noise
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_trajectory
+from wmr_adrc.simulation.setup import (
+    InitialCondition,
+    controller_params,
+    controller_state,
+    initial_condition,
+    observers,
+    reference_samples,
+    sensor_noise,
+)
 from wmr_adrc.simulation.simulator import SimulationResult
 
 #: metrics the physics plant adds to the kinematic simulator's
@@ -69,10 +77,13 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
     """
     physics = Physics() if physics is None else physics
     check_scenario(scenario, physics)
-    ctl = make_controller(controller, scenario)  # the one controller_step, its parameters and observer
+    # the one compiled controller_step's parameters, observer and state, as simulate() builds them
+    cp = controller_params(scenario, controller)
+    obs = observers(scenario)
     pm = PhysicsModel(scenario.robot, physics, scenario.sample_time)
     ic = initial_condition(scenario)
-    ctl.reset((ic.x, ic.y, ic.theta), ic.v)
+    # the ESO starts at the measured pose, velocity v0 (cos, sin), tau = 0; the speed integrator at v0
+    cs = controller_state(InitialCondition(ic.x, ic.y, ic.theta, ic.v), obs)
     pm.place(ic.x, ic.y, ic.theta, ic.v)
     N = scenario.n_samples
     delta = disturbance_at_steps(scenario, N * pm.n_sub, physics.timestep)
@@ -80,15 +91,14 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
     noise = sensor_noise(scenario)
     rec = np.zeros((N, L.N_COLUMNS))
     st = np.zeros(L.ST_SIZE)
-    n = ctl.obs.order
+    n = obs.order
     zh, work = np.zeros(n), np.zeros(n)
     out = np.zeros(OUT_SIZE)
-    out[OUT_V] = ic.v  # as reset(): v0, and w0 = 0 applied before the first sample (the robot starts straight)
+    out[OUT_V] = ic.v  # v0, and w0 = 0 applied before the first sample (the robot starts straight)
     pi, floor = np.zeros(2), np.zeros(2)
     pp = pm.pp.copy()
     arrays = pm.loop_arrays()
-    args = (*arrays, pp, ic.theta, ctl.cp, ctl.cs, ref, delta, noise, *ctl.obs.as_tuple(), zh, work, out, pi, floor,
-            rec, st)  # fmt: skip
+    args = (*arrays, pp, ic.theta, cp, cs, ref, delta, noise, *obs.as_tuple(), zh, work, out, pi, floor, rec, st)
     pp[L.PP_NSAMPLES] = 0
     L.closed_loop(*args)  # compile (or load) outside the timed loop; runs no sample
     pp[L.PP_NSAMPLES] = N
@@ -100,7 +110,7 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
     diverged = st[L.ST_STATUS] != 0.0 or _mujoco_unstable(pm)
     metrics = physics_metrics(series, scenario, controller, diverged, float(st[L.ST_TFAIL]) if diverged else None)
     metrics["wall_s"] = wall
-    res = SimulationResult(controller=controller, series=series, metrics=metrics, scenario_name=scenario.name,
+    res = SimulationResult(controller=controller, signals=series, metrics=metrics, scenario_name=scenario.name,
                            sample_time=scenario.sample_time,
                            extra={"robot_xml": pm.xml, "physics": physics, "plant": "mujoco"})  # fmt: skip
     if out_dir is not None:
@@ -116,18 +126,22 @@ def _mujoco_unstable(pm: PhysicsModel) -> bool:
 
 
 def physics_metrics(series: dict, scenario, controller: str, diverged: bool, t_fail: float | None) -> dict:
-    """The simulator's metrics of the recorded run, plus the measured slip ratios."""
-    from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_series
-
-    # TODO(issue 9): use metrics_from_trajectory (lower layer) once it lands on main
-    out: dict = {"status": "diverged" if diverged else "ok", "t_fail": t_fail}
+    """The simulator's metrics of the recorded run (:func:`metrics_from_trajectory`), plus the measured slip ratios."""
     keys = METRIC_KEYS + (TAU_KEYS if controller == "fbadrc" else ())
     if diverged or len(series["t"]) == 0:
+        out: dict = {"status": "diverged", "t_fail": t_fail}
         out.update({k: None for k in keys})
         out.update(slip_ratio_rms=None, slip_ratio_max=None)
         return out
-    out.update(metrics_from_series(series, scenario.sample_time, scenario.metrics.after, controller))
-    sr = np.concatenate([series["slip_ratio_r"], series["slip_ratio_l"]])
+    s, fb = series, controller == "fbadrc"
+    out = metrics_from_trajectory(
+        s["t"], np.vstack([s["x"], s["y"]]), np.vstack([s["x_ref"], s["y_ref"]]), after=scenario.metrics.after,
+        sample_time=scenario.sample_time, inputs=np.vstack([s["u1"], s["u2"]]), commands=np.vstack([s["v"], s["w"]]),
+        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]), saturated=s["saturated"],
+        tau=np.vstack([s["tau_x"], s["tau_y"]]) if fb else None,
+        tau_hat=np.vstack([s["tau_hat_x"], s["tau_hat_y"]]) if fb else None,
+    )  # fmt: skip
+    sr = np.concatenate([s["slip_ratio_r"], s["slip_ratio_l"]])
     out["slip_ratio_rms"] = float(np.sqrt(np.mean(sr**2)))
     out["slip_ratio_max"] = float(np.max(np.abs(sr)))
     return out
