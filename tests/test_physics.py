@@ -187,7 +187,8 @@ def test_low_friction_gusts_keep_every_command_finite_and_within_limits():
 def test_refuses_slip_and_a_timestep_that_does_not_divide_the_sample():
     with pytest.raises(ConfigError, match=r"^slip\.mu_s: must be 0 with the physics plant"):
         simulate_physics(circle(duration=1.0, slip={"mu_t": 0.0, "mu_s": 0.2, "mu_w": 0.0}), "fbtc")
-    with pytest.raises(ConfigError, match=r"^physics\.timestep: sample_time = 0.001 must be a whole multiple"):
+    msg = r"^sample_time: must be a whole multiple of physics\.timestep = 0.0007, got 0.001$"
+    with pytest.raises(ConfigError, match=msg):
         simulate_physics(circle(duration=1.0), "fbtc", Physics(timestep=0.0007))
     with pytest.raises(ConfigError, match=r"^sensor\.delay_samples: not supported by the physics plant, got 2$"):
         simulate_physics(circle(duration=1.0, sensor={"delay_samples": 2}), "fbtc")

@@ -29,11 +29,12 @@ checks every import, at the top of a module or inside a function):
 11. ``plotting``     figures (matplotlib, without pyplot's global state); it draws results, never simulates
 12. ``simulation``   compiled closed loop, :func:`simulate`, its metrics
 13. ``realtime``     the controller for a real loop
-14. ``physics``      the MuJoCo plant
-15. ``scenario``     TOML scenario files and the built-in scenarios
-16. ``batch``        robustness studies (threads, processes, Dask; Parquet)
-17. ``analysis``     stability (54)-(55), frequency analysis, tuning
-18. ``cli``          the ``wmr-adrc`` command
+14. ``physics``      the MuJoCo plant (contact friction, mass, motors)
+15. ``plants``       the plant chosen per scenario (``[plant] kind``): :func:`simulate`
+16. ``scenario``     TOML scenario files and the built-in scenarios
+17. ``batch``        robustness studies (threads, processes, Dask; Parquet)
+18. ``analysis``     stability (54)-(55), frequency analysis, tuning
+19. ``cli``          the ``wmr-adrc`` command
 """
 
 from wmr_adrc.errors import (
@@ -43,6 +44,7 @@ from wmr_adrc.errors import (
     TrajectoryError,
     WmrAdrcError,
 )
+from wmr_adrc.plants import simulate, simulate_all
 from wmr_adrc.realtime import Command, RealtimeController
 from wmr_adrc.robot import Robot, Signal, Slip
 from wmr_adrc.scenario import load_scenario, scenario_from_dict, scenario_to_toml
@@ -53,11 +55,13 @@ from wmr_adrc.settings import (
     Initial,
     Metrics,
     Observer,
+    Physics,
+    Plant,
     Scenario,
     Sensor,
     World,
 )
-from wmr_adrc.simulation import SimulationResult, simulate, simulate_all
+from wmr_adrc.simulation import SimulationResult
 from wmr_adrc.simulation.metrics import metrics_from_trajectory
 from wmr_adrc.trajectories import BSplineReference, Circle, FigureEight, Hermite, Polynomial, Reference
 
@@ -79,6 +83,7 @@ LAYERS = (
     ("simulation",),
     ("realtime",),
     ("physics",),
+    ("plants",),
     ("scenario",),
     ("batch",),
     ("analysis",),
@@ -111,6 +116,8 @@ __all__ = [
     "MeasurementError",
     "Metrics",
     "Observer",
+    "Physics",
+    "Plant",
     "PlanningError",
     "Polynomial",
     "RealtimeController",

@@ -67,6 +67,14 @@ def _field_type(cls, name: str):
             return tp
 
 
+def whole_multiple(key: str, value: float, unit: float, unit_name: str) -> int:
+    """``value / unit`` if it is a whole number >= 1 (to 1e-9), else a ConfigError naming ``key``."""
+    ratio = value / unit
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(f"{key}: must be a whole multiple of {unit_name} = {unit:g}, got {value:g}")
+    return int(round(ratio))
+
+
 def _choices(cls, name: str) -> tuple | None:
     """The allowed values of a ``Literal`` field (or tuple of them), if it is one."""
     tp = _field_type(cls, name)
@@ -199,6 +207,7 @@ def table(key: str, value) -> dict:
 
 
 __all__ = [
+    "whole_multiple",
     "Count",
     "NonNegative",
     "Numbers",

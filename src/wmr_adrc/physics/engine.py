@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.errors import ConfigError, WmrAdrcError
+from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.mjcf import GRAVITY, robot_mjcf
+from wmr_adrc.settings.physics import steps_per_sample
 
 #: seconds the robot rests on the floor before t = 0, so the contacts start in equilibrium
 SETTLE_TIME = 0.3
@@ -58,10 +59,7 @@ class PhysicsModel:
     def __init__(self, robot, physics, sample_time: float):
         mujoco = import_mujoco()
         h = physics.timestep
-        ratio = sample_time / h
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-            raise ConfigError(f"physics.timestep: sample_time = {sample_time:g} must be a whole multiple of it, "
-                              f"got {h:g}")  # fmt: skip
+        n_sub = steps_per_sample(h, sample_time)
         self.robot = robot
         self.physics = physics
         self.xml = robot_mjcf(robot, physics)
@@ -76,7 +74,7 @@ class PhysicsModel:
         pp = np.zeros(L.PP_SIZE)
         pp[L.PP_R] = robot.wheel_radius
         pp[L.PP_B] = robot.half_track
-        pp[L.PP_NSUB] = int(round(ratio))
+        pp[L.PP_NSUB] = n_sub
         pp[L.PP_H] = h
         pp[L.PP_LOOP] = L.LOOP_PI if physics.wheel_loop == "pi" else L.LOOP_SERVO
         pp[L.PP_KP] = physics.wheel_kp
@@ -89,7 +87,7 @@ class PhysicsModel:
         pp[L.PP_VW_R] = self.vw
         pp[L.PP_T] = sample_time
         self.pp = pp
-        self.n_sub = int(round(ratio))
+        self.n_sub = n_sub
 
     def place(self, x: float, y: float, theta: float, v: float) -> None:
         """Reset, let the robot settle at rest, then put its axle midpoint at (x, y), heading theta, speed v.

@@ -13,7 +13,7 @@ from wmr_adrc.controllers.laws import OUT_SIZE, OUT_V
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.engine import PhysicsModel
-from wmr_adrc.settings.physics import Physics
+from wmr_adrc.settings.physics import Physics, check_physics_plant
 from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_trajectory
 from wmr_adrc.simulation.setup import (
     InitialCondition,
@@ -31,17 +31,8 @@ PHYSICS_METRIC_KEYS = ("slip_ratio_rms", "slip_ratio_max", "wall_s")
 
 
 def check_scenario(scenario, physics: Physics) -> None:
-    """Refuse what the physics plant cannot honour, naming the key: slip comes from contact, not (25)."""
-    for k in ("mu_t", "mu_s", "mu_w"):
-        val = getattr(scenario.slip, k)
-        if val != 0.0:
-            raise ConfigError(f"slip.{k}: must be 0 with the physics plant (slip comes from contact), got {val:g}")
-    s = scenario.sensor
-    if s.delay_samples:
-        raise ConfigError(f"sensor.delay_samples: not supported by the physics plant, got {s.delay_samples}")
-    if s.measurement_period is not None and abs(s.measurement_period - scenario.sample_time) > 1e-12:
-        raise ConfigError(f"sensor.measurement_period: not supported by the physics plant (it measures every "
-                          f"sample), got {s.measurement_period:g}")  # fmt: skip
+    """Refuse what the physics plant cannot honour (the scenario's checks, with ``physics``), naming the key."""
+    check_physics_plant(scenario if physics is scenario.physics else scenario.replace(physics=physics))
 
 
 def disturbance_at_steps(scenario, n_steps: int, h: float) -> np.ndarray:
@@ -62,7 +53,7 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
         sensor noise. ``[slip]`` must be zero; ``dt`` is unused (MuJoCo steps at
         ``physics.timestep``).
     controller : {"fbtc", "fsmc", "fbadrc"}
-    physics : Physics, default ``Physics()``
+    physics : Physics, default ``scenario.physics``
     out_dir : path, optional
         Write ``robot.xml`` (the model used), ``<controller>.csv`` (every column) and
         ``<controller>.metrics.json`` there.
@@ -75,7 +66,7 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
         and ``wall_s`` (the loop alone, not building the model or writing files);
         ``extra["robot_xml"]``: the MJCF text.
     """
-    physics = Physics() if physics is None else physics
+    physics = scenario.physics if physics is None else physics
     check_scenario(scenario, physics)
     # the one compiled controller_step's parameters, observer and state, as simulate() builds them
     cp = controller_params(scenario, controller)

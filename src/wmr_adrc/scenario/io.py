@@ -30,6 +30,8 @@ from wmr_adrc.settings import (
     Initial,
     Metrics,
     Observer,
+    Physics,
+    Plant,
     Scenario,
     Sensor,
     scenario_to_dict,
@@ -50,6 +52,8 @@ SECTIONS = {
     "metrics": Metrics,
     "actuator": Actuator,
     "sensor": Sensor,
+    "plant": Plant,
+    "physics": Physics,
 }
 TOP_KEYS = ("name", "duration", "dt", "sample_time", "controllers", "disturbance", "reference", *SECTIONS)
 

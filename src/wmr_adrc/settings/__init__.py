@@ -7,6 +7,7 @@ Each class is one section of a scenario file and takes its TOML keys as keywords
 
 from wmr_adrc.robot.params import Robot, Slip
 from wmr_adrc.robot.signals import Signal
+from wmr_adrc.settings.physics import Physics, Plant, check_physics_plant
 from wmr_adrc.settings.scenario import (
     ControllerSettings,
     Scenario,
@@ -40,6 +41,8 @@ __all__ = [
     "Metrics",
     "MetricsSpec",
     "Observer",
+    "Physics",
+    "Plant",
     "ObserverSpec",
     "Robot",
     "Scenario",
@@ -49,6 +52,7 @@ __all__ = [
     "Slip",
     "World",
     "check_observer",
+    "check_physics_plant",
     "reference_config",
     "scenario_to_dict",
     "signal_from_config",

@@ -16,7 +16,8 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from wmr_adrc.validation import NonNegative, Positive, settings
+from wmr_adrc.errors import ConfigError
+from wmr_adrc.validation import NonNegative, Positive, settings, whole_multiple
 
 PLANT_KINDS = ("kinematic", "mujoco")
 WHEEL_LOOPS = ("pi", "servo")
@@ -74,3 +75,25 @@ class Physics:
     motor_torque: Positive = 1.5
     disturbance: Literal[DISTURBANCE_MODES] = "floor"  # type: ignore[valid-type]
     drag: NonNegative = 1.0
+
+
+def check_physics_plant(scenario) -> None:
+    """Refuse what the physics plant cannot honour, naming the key: slip comes from contact, not (25)."""
+    for k in ("mu_t", "mu_s", "mu_w"):
+        val = getattr(scenario.slip, k)
+        if val != 0.0:
+            raise ConfigError(f"slip.{k}: must be 0 with the physics plant (slip comes from contact), got {val:g}")
+    s = scenario.sensor
+    if s.delay_samples:
+        raise ConfigError(f"sensor.delay_samples: not supported by the physics plant, got {s.delay_samples}")
+    if s.measurement_period is not None and abs(s.measurement_period - scenario.period) > 1e-12:
+        raise ConfigError(
+            f"sensor.measurement_period: not supported by the physics plant (it measures every sample), "
+            f"got {s.measurement_period:g}"
+        )
+    steps_per_sample(scenario.physics.timestep, scenario.period)
+
+
+def steps_per_sample(timestep: float, sample_time: float) -> int:
+    """MuJoCo steps per controller sample; ConfigError unless sample_time is a whole multiple of the timestep."""
+    return whole_multiple("sample_time", sample_time, timestep, "physics.timestep")

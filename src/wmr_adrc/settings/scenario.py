@@ -22,17 +22,12 @@ from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.params import Robot, Slip
 from wmr_adrc.robot.signals import Signal
+from wmr_adrc.settings.physics import Physics, Plant, check_physics_plant
 from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial, Metrics, Observer, Sensor
 from wmr_adrc.trajectories.base import Reference
-from wmr_adrc.validation import Positive, check_keys, number, settings, table
+from wmr_adrc.validation import Positive, check_keys, number, settings, table, whole_multiple
 
 _DEFAULT_CONTROLLERS: tuple[ControllerName, ...] = ("fbtc", "fsmc", "fbadrc")
-
-
-def _whole_multiple(key: str, value: float, unit: float, unit_name: str) -> None:
-    ratio = value / unit
-    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-        raise ConfigError(f"{key}: must be a whole multiple of {unit_name} = {unit:g}, got {value:g}")
 
 
 def check_reference(value, key: str = "reference") -> Reference:
@@ -113,8 +108,11 @@ class Scenario:
         Controller period [s], a whole multiple of ``dt`` (default ``dt``).
     controllers : tuple of {"fbtc", "fsmc", "fbadrc"}
         Those :func:`~wmr_adrc.simulate_all` runs.
-    robot, initial, slip, gains, observer, metrics, actuator, sensor : settings
-        The sections of the same names (objects, or dicts of their keys).
+    robot, initial, slip, gains, observer, metrics, actuator, sensor, plant, physics : settings
+        The sections of the same names (objects, or dicts of their keys). ``plant.kind``
+        chooses the plant :func:`wmr_adrc.simulate` closes the loop on: the paper's
+        kinematics (24) (``"kinematic"``) or the MuJoCo robot of ``physics``
+        (``"mujoco"``, where ``[slip]`` must be zero: slip comes from contact).
     disturbance_x, disturbance_y : Signal
         Delta_x(t), Delta_y(t) of (24) [m/s] (``[disturbance.x]``, ``[disturbance.y]``).
     reference : Reference
@@ -149,6 +147,8 @@ class Scenario:
     metrics: Metrics = field(default_factory=Metrics)
     actuator: Actuator = field(default_factory=Actuator)
     sensor: Sensor = field(default_factory=Sensor)
+    plant: Plant = field(default_factory=Plant)
+    physics: Physics = field(default_factory=Physics)
     base_dir: Annotated[Path, Field(strict=False)] = field(default=Path("."), repr=False, compare=False)
 
     __toml_names__ = {"disturbance_x": "disturbance.x", "disturbance_y": "disturbance.y"}
@@ -157,7 +157,7 @@ class Scenario:
         if self.sample_time is None:
             object.__setattr__(self, "sample_time", self.dt)
         T = self.period
-        _whole_multiple("sample_time", T, self.dt, "dt")
+        whole_multiple("sample_time", T, self.dt, "dt")
         if T > self.duration:
             raise ConfigError(f"sample_time: must not exceed duration = {self.duration:g}, got {T:g}")
         if not self.controllers:
@@ -170,9 +170,9 @@ class Scenario:
         if self.metrics.after >= self.duration:
             raise ConfigError(f"metrics.after: must be < duration = {self.duration:g}, got {self.metrics.after:g}")
         if self.sensor.measurement_period is not None:
-            _whole_multiple(
-                "sensor.measurement_period", self.sensor.measurement_period, T, "sample_time"
-            )
+            whole_multiple("sensor.measurement_period", self.sensor.measurement_period, T, "sample_time")
+        if self.plant.kind == "mujoco":
+            check_physics_plant(self)
         ref = check_reference(self.reference)
         if not getattr(ref, "defined_beyond_duration", False) and ref.duration < self.duration * (1 - 1e-12):
             # a Hermite or B-spline beyond its end would be an extrapolated end piece, not a plan
@@ -328,6 +328,8 @@ def scenario_to_dict(s: Scenario, *, reference: bool = True) -> dict:
         "metrics": _plain(s.metrics),
         "actuator": _plain(s.actuator),
         "sensor": _plain(s.sensor),
+        "plant": _plain(s.plant),
+        "physics": _plain(s.physics),
     }
     if not reference:
         del d["reference"]

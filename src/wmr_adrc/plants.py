@@ -1,0 +1,38 @@
+"""The plant that closes the loop, chosen per scenario: ``[plant] kind``.
+
+``"kinematic"``: the paper's uncertain kinematics (24)-(25) in the compiled simulator
+(:func:`wmr_adrc.simulation.simulate`); ``"mujoco"``: the robot with mass, contact
+friction and motors (:func:`wmr_adrc.physics.simulate_physics`). Both return the same
+:class:`~wmr_adrc.SimulationResult` with the same metrics (the physics plant adds its
+measured slip).
+"""
+
+from __future__ import annotations
+
+from wmr_adrc.physics import simulate_physics
+from wmr_adrc.settings.physics import PLANT_KINDS
+from wmr_adrc.simulation import SimulationResult
+from wmr_adrc.simulation import simulate as simulate_kinematic
+
+__all__ = ["PLANT_KINDS", "simulate", "simulate_all"]
+
+
+def simulate(
+    scenario, controller: str = "fbadrc", *, record: bool = True, plant: str | None = None
+) -> SimulationResult:
+    """Simulate ``controller`` on the scenario's plant (or on ``plant``: ``"kinematic"`` / ``"mujoco"``).
+
+    ``record=False`` keeps only the metrics (the kinematic plant then streams them; the
+    physics plant always records, its metrics come from the record).
+    """
+    if plant is not None and plant != scenario.plant.kind:
+        scenario = scenario.replace(plant={"kind": plant})  # validated again (slip must be 0 on physics)
+    if scenario.plant.kind == "mujoco":
+        return simulate_physics(scenario, controller)
+    return simulate_kinematic(scenario, controller, record=record)
+
+
+def simulate_all(scenario, controllers=None, *, record: bool = True, plant: str | None = None) -> dict:
+    """Every controller of the scenario (or those given) on its plant; results keyed by name."""
+    names = scenario.controllers if controllers is None else tuple(controllers)
+    return {c: simulate(scenario, c, record=record, plant=plant) for c in names}
