@@ -178,3 +178,14 @@ def test_agrees_with_the_stateful_controller_objects(controller):
         u1, u2 = obj.step(pose, ref[k])
         assert (cmd.accel, cmd.w) == (u1, u2) and cmd.v == obj.body_command[0]
         np.testing.assert_array_equal(rt.estimates, obj.estimates)
+
+
+def test_loop_applies_the_sensor_model_on_catchup_limited():
+    # issue 11 item 11: the example fed the true pose while simulate() applied [sensor] (1.93 apart)
+    from pathlib import Path
+
+    from wmr_adrc.scenario import load_scenario
+
+    s = load_scenario(Path(__file__).parents[1] / "examples" / "catchup_limited.toml")
+    assert s.sensor.noise_xy > 0 and s.sensor.delay_samples > 0 and s.sensor.measurement_period
+    assert _max_dev(realtime_loop(s, "fbadrc"), simulate(s, "fbadrc").series) <= 1e-9

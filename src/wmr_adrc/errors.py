@@ -48,3 +48,11 @@ class MeasurementShapeError(MeasurementError):
 
 class NonFiniteCommandError(MeasurementError):
     """The measurement drove the controller to a non-finite command; the state was rolled back."""
+
+
+class TimestampJumpError(StaleTimestampError):
+    """The timestamp is further ahead of the previous sample than ``max_gap`` (refused; the clock is not moved)."""
+
+
+class NotResetError(WmrAdrcError, RuntimeError):
+    """The real-time controller was asked for a command before ``reset(pose, v0)``."""

@@ -1,18 +1,36 @@
 """The real-time controller object: ``reset(pose, v0)``, then ``update(t, pose) -> Command``.
 
-One compiled entry point, :func:`rt_update`, does a whole sample: input checks,
-reference at t, :func:`~wmr_adrc.controllers.laws.controller_step` (law, regularised
-B_r^-1, actuator stage, ESO) and the bad-input policy. Its state lives in ONE float64
-buffer (header of offsets, then cp, cs, observer recursion, scratch, output, policy
-state), so a call from Python passes two arrays and four floats: numba's per-argument
-dispatch cost is what dominates a few-microsecond call.
+One compiled entry point, :func:`rt_update`, does a whole sample: input checks, the
+clock policy, the innovation gate, reference at t,
+:func:`~wmr_adrc.controllers.laws.controller_step` (law, regularised B_r^-1, actuator
+stage, ESO) and the bad-input policy. Its state lives in ONE float64 buffer (a header
+of part offsets, then the parts named in :data:`BUFFER_PARTS`), so a call from Python
+passes two arrays and four floats: numba's per-argument dispatch cost is what dominates
+a few-microsecond call.
+
+Clock policy (both bad-input policies; ``T`` = ``scenario.sample_time``)
+    * ``t`` not finite, or ``t <=`` the previous accepted sample's time: refused
+      (``StaleTimestampError``), nothing changes.
+    * ``t`` more than ``max_gap`` past the previous sample: refused
+      (``TimestampJumpError``) without moving the clock; its time is remembered. If the
+      next sample continues from it (later than it, by at most ``max_gap``, with a good
+      pose), the gap was real: the ESO is re-initialised bumplessly from that measured
+      pose (as :meth:`RealtimeController.reset` with the current speed and turn rate) and
+      the command is flagged ``reinitialised``. Any accepted sample forgets the
+      remembered time, so one wild timestamp costs one sample.
+    * an accepted sample whose interval from the previous one differs from T by more
+      than ``rate_tolerance * T`` is used (the ESO steps by T) and flagged ``off_rate``:
+      the observer and the speed integrator are discretised for T, so a loop calling
+      every 2T runs a different observer than the one designed.
 
 Bad input (``on_bad_input``):
 
 ``"raise"`` (default)
     a :class:`~wmr_adrc.errors.MeasurementError` subclass is raised and the controller
-    state is left exactly as it was: :class:`~wmr_adrc.errors.NonFiniteMeasurementError`,
-    :class:`~wmr_adrc.errors.StaleTimestampError`,
+    state is left as it was (apart from the remembered far-ahead time above):
+    :class:`~wmr_adrc.errors.NonFiniteMeasurementError`,
+    :class:`~wmr_adrc.errors.StaleTimestampError` (and its
+    :class:`~wmr_adrc.errors.TimestampJumpError`),
     :class:`~wmr_adrc.errors.MeasurementShapeError`,
     :class:`~wmr_adrc.errors.NonFiniteCommandError`.
 ``"hold"``
@@ -22,6 +40,20 @@ Bad input (``on_bad_input``):
     with the held command (its innovation set to zero, ``y = C z``), so the estimates do
     not go stale; a timestamp that does not advance changes no state. A held command
     stays within the actuator limits (it is the end point of the previous limited one).
+    The hold lasts at most ``hold_timeout`` seconds (counted as T per held call, or by
+    the timestamps when they advance, whichever is more); after it the command ramps to
+    a stop, both wheel speeds scaled towards 0 by at most ``A T`` per sample (A =
+    ``stop_wheel_accel``, default ``actuator.max_wheel_accel``; with neither the stop is
+    immediate), flagged ``stopping``. The next good sample re-initialises the ESO from
+    the measured pose and resumes from the ramp's speed and turn rate (bumpless,
+    flagged ``reinitialised``).
+
+Innovation gate (``gate`` [m], optional, off by default)
+    a measured position farther than ``gate`` from the ESO's one-step prediction
+    ``C z`` is not used: the sample runs on the prediction (open loop, as in a hold) and
+    the command is flagged ``gated``. If the measurement stays outside the gate for
+    longer than ``hold_timeout``, it is taken as the truth (a relocalisation): the ESO is
+    re-initialised from it (``reinitialised``). The heading is not gated.
 
 Never returns NaN or inf: a measurement that would make the command non-finite rolls
 the state back and is treated as bad input.
@@ -31,6 +63,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -38,9 +71,12 @@ from numba import njit
 
 from wmr_adrc.controllers.laws import (
     CP_B,
+    CP_MAX_WACC,
+    CP_MAX_WHEEL,
     CP_R,
     CP_SIZE,
     CP_T,
+    LIMIT_MARGIN,
     OUT_SAT,
     OUT_SIZE,
     OUT_U1,
@@ -56,7 +92,9 @@ from wmr_adrc.errors import (
     MeasurementShapeError,
     NonFiniteCommandError,
     NonFiniteMeasurementError,
+    NotResetError,
     StaleTimestampError,
+    TimestampJumpError,
 )
 from wmr_adrc.flatness.transform import apply_decoupling_cs
 from wmr_adrc.observers.eso import observer_update
@@ -65,16 +103,51 @@ BAD_INPUT_POLICIES = ("raise", "hold")
 
 #: measured |x|, |y| [m] or |theta| [rad] at or beyond this is treated like a non-finite value
 MEASUREMENT_LIMIT = 1.0e6
+#: default bound on a hold [s] before the command ramps to a stop
+HOLD_TIMEOUT = 0.2
+#: default largest interval between samples [s] taken as the same run (beyond: refused, or re-init)
+MAX_GAP = 0.5
+#: default relative tolerance on the interval between samples before it is flagged off_rate
+RATE_TOLERANCE = 0.5
 
 # result codes of rt_update
-RC_OK, RC_MEASUREMENT, RC_TIMESTAMP, RC_NOT_READY, RC_COMMAND = 0, 1, 2, 3, 4
+RC_OK, RC_MEASUREMENT, RC_TIMESTAMP, RC_NOT_READY, RC_COMMAND, RC_AHEAD, RC_REINIT = range(7)
+# flag bits of a result
+FLAG_OFF_RATE, FLAG_STOPPING, FLAG_GATED = 1, 2, 4
 
-# buffer header: offsets of the parts (stored as floats)
-H_N, H_CP, H_CS, H_P, H_Q, H_PHI, H_GNU, H_GY, H_TAU, H_ZH, H_WORK, H_OUT, H_ST, H_BACK, H_REF = range(15)
-H_SIZE = 16
-# policy / loop state
-ST_TPREV, ST_READY, ST_HOLD, ST_THETA, ST_HELD = range(5)
-ST_SIZE = 8
+# ---- buffer layout, declared once: the header holds the observer order n, then the
+# offset of each part, in this order. Offsets are small integers, exact in a float64;
+# they stay in the one float buffer because a separate int64 header would be one more
+# array argument per call (numba's dispatch cost is per argument).
+BUFFER_PARTS = ("cp", "cs", "P", "q", "Phi", "gnu", "gy", "tau", "zh", "work", "out", "st", "back", "ref")
+H_N = 0
+H_CP, H_CS, H_P, H_Q, H_PHI, H_GNU, H_GY, H_TAU, H_ZH, H_WORK, H_OUT, H_ST, H_BACK, H_REF = (
+    1 + BUFFER_PARTS.index(p) for p in BUFFER_PARTS
+)
+H_SIZE = 1 + len(BUFFER_PARTS)
+# policy / loop state ("st"), declared once
+STATE_FIELDS = (
+    "t_prev",  # time of the last accepted sample [s] (-inf after reset)
+    "ready",  # 1 after reset
+    "hold",  # 1 under the hold policy
+    "theta",  # last measured heading used [rad]
+    "held",  # held samples since reset
+    "run",  # consecutive held calls
+    "t_good",  # time of the last good sample [s]
+    "ahead",  # time of the last refused far-ahead sample (nan: none)
+    "stopping",  # 1 while a timed-out hold ramps to a stop
+    "gate_run",  # consecutive gated samples
+    "off_rate",  # samples flagged off_rate since reset
+    "gated",  # samples gated since reset
+    "hold_timeout",  # [s]
+    "max_gap",  # [s]
+    "rate_tol",  # relative
+    "gate",  # [m], inf = off
+    "stop_acc",  # wheel acceleration of the stop ramp [rad/s^2]
+)
+(ST_TPREV, ST_READY, ST_HOLD, ST_THETA, ST_HELD, ST_RUN, ST_TGOOD, ST_AHEAD, ST_STOP, ST_GATE_RUN, ST_OFFRATE,
+ ST_GATED, ST_HOLD_TIMEOUT, ST_MAX_GAP, ST_RATE_TOL, ST_GATE, ST_STOP_ACC) = range(len(STATE_FIELDS))  # fmt: skip
+ST_SIZE = len(STATE_FIELDS)
 
 
 class Command(NamedTuple):
@@ -89,7 +162,11 @@ class Command(NamedTuple):
     accel : float      u1 = v' [m/s^2] of the dynamic extension (13) over the sample
     v_next : float     the speed at the next sample, ``v + T accel`` [m/s]
     saturated : bool   the actuator stage limited this command
-    degraded : bool    bad input: this is the held last safe command
+    degraded : bool    bad input: this is the held last safe command (or the stop ramp)
+    off_rate : bool    the interval since the previous sample is not T (clock policy)
+    stopping : bool    the hold timed out: this command ramps to a stop
+    gated : bool       the innovation gate rejected the measured position
+    reinitialised : bool  the ESO was re-initialised from this measurement (gap, timeout)
     """
 
     t: float
@@ -101,6 +178,10 @@ class Command(NamedTuple):
     v_next: float
     saturated: bool
     degraded: bool
+    off_rate: bool = False
+    stopping: bool = False
+    gated: bool = False
+    reinitialised: bool = False
 
 
 # ----------------------------------------------------------------- compiled sample
@@ -139,21 +220,27 @@ def reference_at(table, T, t, out):
 
 
 @njit(cache=True, inline="always")
-def _result(code, held, cp, out):
+def _result(code, held, cp, out, flags):
     v = out[OUT_V]
     w = out[OUT_U2]
     r = cp[CP_R]
     b = cp[CP_B]
-    return (float(code), held, v, w, (v + b * w) / r, (v - b * w) / r, out[OUT_U1], out[OUT_VNEXT], out[OUT_SAT])
+    W = cp[CP_MAX_WHEEL]  # inf without a limit: the clamp then returns its input bit for bit
+    # (2)-(3) wheel speeds, clamped so that rounding in (v +- b w) / r never crosses W by an ulp
+    om_r = min(max((v + b * w) / r, -W), W)
+    om_l = min(max((v - b * w) / r, -W), W)
+    return (float(code), held, v, w, om_r, om_l, out[OUT_U1], out[OUT_VNEXT], out[OUT_SAT], float(flags))
 
 
 @njit(cache=True)
 def rt_update(buf, table, t, mx, my, mth):
-    """One real-time sample on the packed state ``buf``. Returns a tuple of 9 floats.
+    """One real-time sample on the packed state ``buf``. Returns a tuple of 10 floats.
 
-    ``(code, held, v, w, omega_r, omega_l, u1, v_next, saturated)``; code 0 is a normal
-    sample, otherwise the RC_* reason (with ``held = 1`` under the hold policy, or the
-    state untouched under the raise policy).
+    ``(code, held, v, w, omega_r, omega_l, u1, v_next, saturated, flags)``; code 0 is a
+    normal sample, otherwise the RC_* reason (with ``held = 1`` under the hold policy, or
+    the state untouched under the raise policy). ``RC_REINIT`` asks the caller to
+    re-initialise the ESO from this pose and call again (nothing was changed).
+    ``flags`` holds the FLAG_* bits.
     """
     n = int(buf[H_N])
     nn = 2 * n * n
@@ -186,20 +273,43 @@ def rt_update(buf, table, t, mx, my, mth):
     o = int(buf[H_REF])
     ref = buf[o : o + 6]
     if st[ST_READY] == 0.0:
-        return _result(RC_NOT_READY, 0.0, cp, out)
+        return _result(RC_NOT_READY, 0.0, cp, out, 0)
     hold = st[ST_HOLD] != 0.0
+    T = cp[CP_T]
+    t_prev = st[ST_TPREV]
     code = RC_OK
-    if not (t > st[ST_TPREV] and abs(t) < np.inf):  # also refuses NaN
+    flags = 0
+    pose_ok = abs(mx) < MEASUREMENT_LIMIT and abs(my) < MEASUREMENT_LIMIT and abs(mth) < MEASUREMENT_LIMIT
+    if not (t > t_prev and abs(t) < np.inf):  # also refuses NaN
         code = RC_TIMESTAMP
-    elif not (abs(mx) < MEASUREMENT_LIMIT and abs(my) < MEASUREMENT_LIMIT and abs(mth) < MEASUREMENT_LIMIT):
+    elif t_prev > -np.inf and t - t_prev > st[ST_MAX_GAP]:  # far ahead (never right after reset)
+        ahead = st[ST_AHEAD]
+        if pose_ok and t > ahead and t - ahead <= st[ST_MAX_GAP]:
+            return _result(RC_REINIT, 0.0, cp, out, 0)  # the gap was real
+        st[ST_AHEAD] = t  # refused; the clock does not move
+        code = RC_AHEAD
+    elif not pose_ok:
         code = RC_MEASUREMENT
+    if code == RC_OK and hold and st[ST_STOP] != 0.0:
+        return _result(RC_REINIT, 0.0, cp, out, 0)  # a good sample after a timed-out hold
     if code == RC_OK:
+        if st[ST_GATE] < np.inf:
+            ex = mx - cs[1]  # innovation: measured minus predicted position (C z)
+            ey = my - cs[1 + n]
+            if math.sqrt(ex * ex + ey * ey) > st[ST_GATE]:
+                if (st[ST_GATE_RUN] + 1.0) * T > st[ST_HOLD_TIMEOUT]:
+                    return _result(RC_REINIT, 0.0, cp, out, 0)  # outside the gate too long: relocalised
+                mx = cs[1]
+                my = cs[1 + n]
+                flags |= FLAG_GATED
+        if t_prev > -np.inf and abs((t - t_prev) - T) > st[ST_RATE_TOL] * T:
+            flags |= FLAG_OFF_RATE
         ncs = 1 + 2 * n
         for i in range(ncs):
             back[i] = cs[i]
         for i in range(OUT_SIZE):
             back[ncs + i] = out[i]
-        reference_at(table, cp[CP_T], t, ref)
+        reference_at(table, T, t, ref)
         controller_step(cp, cs, mx, my, mth, ref, P, q, Phi, gnu, gy, tau, zh, work, out)
         ok = np.isfinite(out[OUT_U1]) and np.isfinite(out[OUT_U2]) and np.isfinite(out[OUT_V])
         for i in range(ncs):
@@ -208,32 +318,64 @@ def rt_update(buf, table, t, mx, my, mth):
             ok = ok and np.isfinite(out[i])
         if ok:
             st[ST_TPREV] = t
+            st[ST_TGOOD] = t
             st[ST_THETA] = mth
-            return _result(RC_OK, 0.0, cp, out)
+            st[ST_AHEAD] = np.nan
+            st[ST_RUN] = 0.0
+            if flags & FLAG_GATED:
+                st[ST_GATE_RUN] += 1.0
+                st[ST_GATED] += 1.0
+            else:
+                st[ST_GATE_RUN] = 0.0
+            if flags & FLAG_OFF_RATE:
+                st[ST_OFFRATE] += 1.0
+            return _result(RC_OK, 0.0, cp, out, flags)
         for i in range(ncs):  # roll back: this sample never happened
             cs[i] = back[i]
         for i in range(OUT_SIZE):
             out[i] = back[ncs + i]
         code = RC_COMMAND
+        flags = 0
     if not hold:
-        return _result(code, 0.0, cp, out)
-    # ---- hold the last safe command: v held (u1 = 0), w held
+        return _result(code, 0.0, cp, out, 0)
+    # ---- hold the last safe command: v held (u1 = 0), w held; after the timeout, stop
+    advanced = code != RC_TIMESTAMP and code != RC_AHEAD
+    if advanced:
+        st[ST_TPREV] = t
+    st[ST_RUN] += 1.0
+    st[ST_HELD] += 1.0
     v = cs[0]
     w = out[OUT_U2]
-    if code != RC_TIMESTAMP:
+    u1 = 0.0
+    elapsed = st[ST_RUN] * T
+    if st[ST_TGOOD] > -np.inf:  # -inf until the first good sample after reset
+        elapsed = max(elapsed, st[ST_TPREV] - st[ST_TGOOD])
+    if elapsed > st[ST_HOLD_TIMEOUT]:
+        # ramp to a stop: both wheels' end-of-sample speeds scaled by k, each changing by
+        # at most A T: (1 - k) (|v| + b |w|) / r <= A T  (the actuator stage's rate bound)
+        st[ST_STOP] = 1.0
+        flags |= FLAG_STOPPING
+        m = (abs(v) + cp[CP_B] * abs(w)) / cp[CP_R]
+        k = 0.0
+        if m > 0.0:
+            k = max(0.0, 1.0 - st[ST_STOP_ACC] * T * LIMIT_MARGIN / m)
+        v_next = k * v
+        w = k * w
+        u1 = (v_next - v) / T
+        cs[0] = v_next
+    if advanced:
         # time advanced: propagate the ESO open loop with the held command, y = C z
         c = np.cos(st[ST_THETA])
         s = np.sin(st[ST_THETA])
-        a1, a2 = apply_decoupling_cs(c, s, v, 0.0, w)
+        a1, a2 = apply_decoupling_cs(c, s, v, u1, w)
         observer_update(Phi, gnu, gy, 0, cs, 1, a1, cs[1], work)
         observer_update(Phi, gnu, gy, 1, cs, 1 + n, a2, cs[1 + n], work)
-        st[ST_TPREV] = t
     out[OUT_V] = v
-    out[OUT_VNEXT] = v
-    out[OUT_U1] = 0.0
+    out[OUT_VNEXT] = cs[0]
+    out[OUT_U1] = u1
+    out[OUT_U2] = w
     out[OUT_SAT] = 0.0
-    st[ST_HELD] += 1.0
-    return _result(code, 1.0, cp, out)
+    return _result(code, 1.0, cp, out, flags)
 
 
 # ----------------------------------------------------------------- Python object
@@ -259,13 +401,17 @@ _FAST = frozenset((float, int, np.float64))
 _ERRORS = {
     RC_MEASUREMENT: NonFiniteMeasurementError,
     RC_TIMESTAMP: StaleTimestampError,
+    RC_AHEAD: TimestampJumpError,
     RC_COMMAND: NonFiniteCommandError,
 }
 _MESSAGES = {
     RC_MEASUREMENT: "measured pose is not finite or beyond |value| < 1e6",
     RC_TIMESTAMP: "timestamp is not finite or does not advance",
+    RC_AHEAD: "timestamp is more than max_gap ahead of the previous sample (refused; the clock is not moved)",
     RC_COMMAND: "the measurement drives the command to a non-finite value",
 }
+_NOT_RESET = "call reset(pose, v0) before update()"
+_NOT_POSES = (str, bytes, bytearray, memoryview)
 
 
 def _real(x) -> float:
@@ -275,6 +421,35 @@ def _real(x) -> float:
     if isinstance(x, numbers.Real) and not isinstance(x, bool | np.bool_):
         return float(x)
     raise TypeError(f"not a real number: {x!r}")
+
+
+def _pose(p) -> tuple[float, float, float]:
+    """``(x, y, theta)`` as floats from a tuple, list, shape-(3,) array or other sequence; else TypeError/ValueError.
+
+    Refused: strings and bytes (a sequence of characters or small integers), mappings
+    and sets (unordered: which element is x?), arrays of any other shape.
+    """
+    tp = type(p)
+    if tp is not tuple and tp is not list:
+        if tp is np.ndarray:
+            if p.shape != (3,):
+                raise ValueError(f"shape {p.shape}")
+        elif not isinstance(p, Sequence) or isinstance(p, _NOT_POSES):
+            raise TypeError(f"not a sequence (x, y, theta): {type(p).__name__}")
+    x, y, th = p
+    return _real(x), _real(y), _real(th)
+
+
+def _option(name, value, *, allow_none=False, allow_zero=False) -> float:
+    if value is None and allow_none:
+        return math.inf
+    try:
+        f = _real(value)
+    except TypeError:
+        raise ConfigError(f"{name}: must be a real number, got {value!r}") from None
+    if not (f > 0.0 or (allow_zero and f == 0.0)) or math.isnan(f):
+        raise ConfigError(f"{name}: must be > 0, got {value!r}")
+    return f
 
 
 class RealtimeController:
@@ -294,6 +469,20 @@ class RealtimeController:
     on_bad_input : {"raise", "hold"}
         Policy for a non-finite, implausible or wrongly shaped measurement or a
         timestamp that does not advance (module docstring).
+    hold_timeout : float, default 0.2  [s]
+        Longest hold ("hold" policy) before the command ramps to a stop.
+    max_gap : float, default 0.5  [s]
+        Largest interval between samples taken as the same run; a sample further ahead
+        is refused, and re-initialises the ESO when the next one confirms the gap
+        (clock policy, module docstring). At least 2 sample times.
+    rate_tolerance : float, default 0.5
+        An interval between accepted samples outside ``T (1 +- rate_tolerance)`` is
+        flagged ``off_rate``.
+    gate : float, optional  [m]
+        Innovation gate on the measured position (off when None).
+    stop_wheel_accel : float, optional  [rad/s^2]
+        Wheel acceleration of the stop ramp after a timed-out hold; default and upper
+        bound ``actuator.max_wheel_accel`` (without either, the stop is immediate).
 
     Notes
     -----
@@ -312,11 +501,20 @@ class RealtimeController:
     """
 
     def __init__(self, scenario, controller: str = "fbadrc", *, form: str | None = None,
-                 half_gain: bool | None = None, on_bad_input: str = "raise"):  # fmt: skip
+                 half_gain: bool | None = None, on_bad_input: str = "raise", hold_timeout: float = HOLD_TIMEOUT,
+                 max_gap: float = MAX_GAP, rate_tolerance: float = RATE_TOLERANCE, gate: float | None = None,
+                 stop_wheel_accel: float | None = None):  # fmt: skip
         from wmr_adrc.simulation.setup import controller_params, observers
 
         if on_bad_input not in BAD_INPUT_POLICIES:
             raise ConfigError(f"on_bad_input: must be one of {', '.join(BAD_INPUT_POLICIES)}, got {on_bad_input!r}")
+        hold_timeout = _option("hold_timeout", hold_timeout, allow_zero=True)
+        max_gap = _option("max_gap", max_gap)
+        rate_tolerance = _option("rate_tolerance", rate_tolerance)
+        gate = _option("gate", gate, allow_none=True)
+        stop_acc = _option("stop_wheel_accel", stop_wheel_accel, allow_none=True)
+        if max_gap < 2.0 * scenario.sample_time:
+            raise ConfigError(f"max_gap: must be >= 2 sample times ({2.0 * scenario.sample_time:g} s), got {max_gap!r}")
         if form is not None or half_gain is not None:
             scenario = _with_observer(scenario, form, half_gain)
         self.scenario = scenario
@@ -326,26 +524,29 @@ class RealtimeController:
         cp = controller_params(scenario, controller)
         self.obs = observers(scenario)
         n = self.obs.order
-        parts = [("cp", cp), ("cs", np.zeros(1 + 2 * n))]
-        parts += list(zip(("P", "q", "Phi", "gnu", "gy", "tau"), (a.ravel() for a in self.obs.as_tuple())))
-        parts += [("zh", np.zeros(n)), ("work", np.zeros(n)), ("out", np.zeros(OUT_SIZE)), ("st", np.zeros(ST_SIZE)),
-                  ("back", np.zeros(1 + 2 * n + OUT_SIZE)), ("ref", np.zeros(6))]  # fmt: skip
-        heads = (H_CP, H_CS, H_P, H_Q, H_PHI, H_GNU, H_GY, H_TAU, H_ZH, H_WORK, H_OUT, H_ST, H_BACK, H_REF)
-        size = H_SIZE + sum(a.size for _, a in parts)
+        st = np.zeros(ST_SIZE)
+        st[ST_HOLD] = 1.0 if on_bad_input == "hold" else 0.0
+        st[ST_HOLD_TIMEOUT] = hold_timeout
+        st[ST_MAX_GAP] = max_gap
+        st[ST_RATE_TOL] = rate_tolerance
+        st[ST_GATE] = gate
+        st[ST_STOP_ACC] = min(stop_acc, cp[CP_MAX_WACC])  # inf (an immediate stop) when neither is set
+        arrays = {"cp": cp, "cs": np.zeros(1 + 2 * n), "zh": np.zeros(n), "work": np.zeros(n),
+                  "out": np.zeros(OUT_SIZE), "st": st, "back": np.zeros(1 + 2 * n + OUT_SIZE), "ref": np.zeros(6)}
+        arrays.update(zip(("P", "q", "Phi", "gnu", "gy", "tau"), (a.ravel() for a in self.obs.as_tuple())))
+        size = H_SIZE + sum(arrays[name].size for name in BUFFER_PARTS)
         self._buf = buf = np.zeros(size)
         buf[H_N] = n
         off = H_SIZE
         self._view = {}
-        for h, (name, a) in zip(heads, parts):
+        for h, name in enumerate(BUFFER_PARTS, start=1):
+            a = arrays[name]
             buf[h] = off
             buf[off : off + a.size] = a
             self._view[name] = buf[off : off + a.size]
             off += a.size
-        self._view["st"][ST_HOLD] = 1.0 if on_bad_input == "hold" else 0.0
         self._table = reference_table(scenario)
-        self._t_last = math.nan
         self.degraded = False
-        self._last = None
 
     # ------------------------------------------------------------- lifecycle
     def reset(self, pose, v0: float, w0: float = 0.0) -> None:
@@ -354,12 +555,15 @@ class RealtimeController:
         Bumpless start: the ESO starts at the measured position, the velocity
         ``v0 (cos theta, sin theta)`` and zero disturbance; the speed integrator (13) at
         v0; the actuator stage's rate limit from the command ``(v0, w0)`` already applied.
+        A start the actuator limits cannot hold is refused (``ConfigError``), compared
+        exactly as the command computes it: ``|v0| <= max_v``, ``|w0| <= max_w`` and
+        both wheel speeds ``(v0 +- b w0) / r`` within ``max_wheel_speed`` after rounding.
         Clears :attr:`degraded`.
         """
-        from wmr_adrc.simulation.setup import InitialCondition, check_start_speed, controller_state
+        from wmr_adrc.simulation.setup import check_start_speed
 
         try:
-            x, y, th = (_real(a) for a in pose)
+            x, y, th = _pose(pose)
             v0, w0 = _real(v0), _real(w0)
         except (TypeError, ValueError, OverflowError) as exc:
             raise MeasurementShapeError(f"reset: pose must be three real numbers (x, y, theta): {exc}") from None
@@ -367,57 +571,85 @@ class RealtimeController:
             raise NonFiniteMeasurementError("reset: pose, v0 and w0 must be finite and |value| < 1e6")
         check_start_speed(self.scenario, v0, "reset: v0")
         a = self.scenario.actuator
-        rb = self.scenario.robot
-        w_bound = math.inf if a.max_w is None else a.max_w
+        r, b = self.scenario.robot.wheel_radius, self.scenario.robot.half_track
+        if a.max_w is not None and abs(w0) > a.max_w:
+            raise ConfigError(f"reset: w0: |w0| = {abs(w0):g} rad/s exceeds actuator.max_w = {a.max_w:g}")
         if a.max_wheel_speed is not None:
-            w_bound = min(w_bound, (a.max_wheel_speed * rb.wheel_radius - abs(v0)) / rb.half_track)
-        if abs(w0) > w_bound:
-            raise ConfigError(f"reset: w0: |w0| = {abs(w0):g} rad/s exceeds the actuator limit {w_bound:g} at v0")
+            W = a.max_wheel_speed
+            if abs(v0) / r > W:  # the wheel speed of v0 alone, as rounded (v0 / r may round above W)
+                raise ConfigError(f"reset: v0: |v0| / r = {abs(v0) / r!r} rad/s exceeds "
+                                  f"actuator.max_wheel_speed = {W!r}")  # fmt: skip
+            worst = max(abs((v0 + b * w0) / r), abs((v0 - b * w0) / r))  # as Command computes them
+            if worst > W:
+                raise ConfigError(f"reset: w0: wheel speed {worst!r} rad/s at (v0, w0) exceeds "
+                                  f"actuator.max_wheel_speed = {W!r}")  # fmt: skip
         V = self._view
-        V["cs"][:] = controller_state(InitialCondition(x, y, th, v0), self.obs)
+        self._init_state(x, y, th, v0)
         V["out"][:] = 0.0
         V["out"][OUT_V] = v0
         V["out"][OUT_VNEXT] = v0
         V["out"][OUT_U2] = w0
         st = V["st"]
-        st[ST_TPREV] = -math.inf
-        st[ST_THETA] = th
         st[ST_HELD] = 0.0
+        st[ST_OFFRATE] = 0.0
+        st[ST_GATED] = 0.0
+        st[ST_TGOOD] = -math.inf
         st[ST_READY] = 1.0
         self.degraded = False
-        self._last = None
+
+    def _init_state(self, x, y, th, v) -> None:
+        """ESO at the measured pose and speed v (bumpless); clock, hold and gate state cleared."""
+        from wmr_adrc.simulation.setup import InitialCondition, controller_state
+
+        V = self._view
+        V["cs"][:] = controller_state(InitialCondition(x, y, th, v), self.obs)
+        st = V["st"]
+        st[ST_TPREV] = -math.inf
+        st[ST_THETA] = th
+        st[ST_AHEAD] = math.nan
+        st[ST_RUN] = 0.0
+        st[ST_STOP] = 0.0
+        st[ST_GATE_RUN] = 0.0
 
     def update(self, t, measured_pose) -> Command:
         """One sample: timestamp ``t`` [s] and measured ``(x [m], y [m], theta [rad])`` -> :class:`Command`.
 
         Raises a :class:`~wmr_adrc.errors.MeasurementError` subclass on bad input under
         the ``"raise"`` policy (state unchanged); returns the held command with
-        ``degraded=True`` under ``"hold"``. Never returns a non-finite command.
+        ``degraded=True`` under ``"hold"``. Never returns a non-finite command. Raises
+        :class:`~wmr_adrc.errors.NotResetError` (both policies) before :meth:`reset`.
         """
         try:
-            if type(measured_pose) is np.ndarray and measured_pose.shape != (3,):
-                raise ValueError(f"shape {measured_pose.shape}")
-            mx, my, mth = measured_pose
+            mx, my, mth = _pose(measured_pose)
             tf = _real(t)
-            r = rt_update(self._buf, self._table, tf, _real(mx), _real(my), _real(mth))
         except (TypeError, ValueError, OverflowError) as exc:
             return self._bad_format(t, exc)
+        r = rt_update(self._buf, self._table, tf, mx, my, mth)
         if r[0] != 0.0:
-            return self._bad(r, tf)
-        return Command(tf, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False)
+            return self._bad(r, tf, mx, my, mth)
+        f = int(r[9])
+        return Command(tf, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False, f & FLAG_OFF_RATE != 0, False,
+                       f & FLAG_GATED != 0)  # fmt: skip
 
-    def _bad(self, r, t) -> Command:
+    def _bad(self, r, t, mx=math.nan, my=math.nan, mth=math.nan) -> Command:
         code = int(r[0])
         if code == RC_NOT_READY:
-            raise RuntimeError("call reset(pose, v0) before update()")
+            raise NotResetError(_NOT_RESET)
+        if code == RC_REINIT:  # a real gap, a timed-out hold or a relocalisation: start again from this pose
+            self._init_state(mx, my, mth, float(self._view["cs"][0]))
+            r = rt_update(self._buf, self._table, t, mx, my, mth)
+            if r[0] != 0.0:
+                return self._bad(r, t)
+            return Command(t, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False, False, False, False, True)
         if r[1] == 0.0:
             raise _ERRORS[code](f"update(t={t!r}): {_MESSAGES[code]}")
         self.degraded = True
-        return Command(t, r[2], r[3], r[4], r[5], r[6], r[7], False, True)
+        f = int(r[9])
+        return Command(t, r[2], r[3], r[4], r[5], r[6], r[7], False, True, False, f & FLAG_STOPPING != 0)
 
     def _bad_format(self, t, exc) -> Command:
         if self._view["st"][ST_READY] == 0.0:
-            raise RuntimeError("call reset(pose, v0) before update()")
+            raise NotResetError(_NOT_RESET)
         if self.on_bad_input == "raise":
             raise MeasurementShapeError(
                 f"update: measured pose must be three real numbers (x, y, theta) and t a real number: {exc}"
@@ -443,8 +675,18 @@ class RealtimeController:
 
     @property
     def held_samples(self) -> int:
-        """Samples answered with a held command since :meth:`reset`."""
+        """Samples answered with a held (or stop-ramp) command since :meth:`reset`."""
         return int(self._view["st"][ST_HELD])
+
+    @property
+    def off_rate_samples(self) -> int:
+        """Accepted samples whose interval from the previous one was not T (clock policy) since :meth:`reset`."""
+        return int(self._view["st"][ST_OFFRATE])
+
+    @property
+    def gated_samples(self) -> int:
+        """Samples whose measured position the innovation gate rejected since :meth:`reset`."""
+        return int(self._view["st"][ST_GATED])
 
     def reference(self, t: float) -> np.ndarray:
         """The reference row ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` :meth:`update` uses at t."""
