@@ -375,7 +375,9 @@ def _dask_connect(scheduler: str | None, workers: int):
             return Client(scheduler, timeout="10s"), None
         except OSError as exc:
             raise ConfigError(f"--scheduler: cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    # no dashboard, and its HTTP server (started anyway, dask/distributed#7207) on a free port, not 8787
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
     return Client(cluster), cluster
 
 

@@ -288,7 +288,10 @@ def _param(i: int, d: dict, where: str) -> Param:
     if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
         raise ConfigError(f"{where}param[{i}].keys: must be a non-empty list of dotted keys")
     for k in keys:
-        parse_key(k)
+        try:
+            parse_key(k)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}param[{i}].keys: {exc}") from None
     name = d.get("name", keys[0])
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{where}param[{i}].name: must be a non-empty string")
@@ -322,7 +325,53 @@ def _param(i: int, d: dict, where: str) -> Param:
     return Param(name, tuple(keys), kind, (), (a, b))
 
 
-STUDY_KEYS = ("name", "scenario", "controllers", "seed", "samples", "chunk_size", "set", "param", "output")
+STUDY_KEYS = ("name", "scenario", "controllers", "seed", "samples", "chunk_size", "set", "param", "output",
+              "max_runs")  # fmt: skip
+#: default bound on a study's runs (variants x controllers); raise it with ``max_runs`` or ``--max-runs``
+MAX_RUNS = 1_000_000
+#: bytes a run takes in memory: its results row (about 48 float64 columns) and its share of the draws
+RUN_BYTES = 512
+
+
+def study_size(d: dict, n_controllers: int, where: str = "") -> tuple[int, int]:
+    """``(variants, runs)`` of a study table from the counts alone, before any value is built or checked.
+
+    Cheap on any input: a ``range`` contributes its ``num``, ``values`` its length, random
+    parameters nothing; times ``samples``. Malformed entries count 1 (their own check
+    reports them later).
+    """
+    n = 1
+    for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
+        if not isinstance(q, dict):
+            continue
+        if isinstance(q.get("range"), list) and len(q["range"]) == 3:
+            num = q["range"][2]
+            if isinstance(num, int) and not isinstance(num, bool) and num > 0:
+                n *= num
+        elif isinstance(q.get("values"), list) and q["values"]:
+            n *= len(q["values"])
+    samples = d.get("samples", 1)
+    if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0:
+        n *= samples
+    return n, n * n_controllers
+
+
+def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "") -> int:
+    """Refuse a study of more than ``max_runs`` runs (default :data:`MAX_RUNS`); returns the bound used.
+
+    The bound is checked from the counts (:func:`study_size`) before anything is
+    expanded, validated or written, so a study of 10^9 runs is refused at once.
+    """
+    key_bound = d.get("max_runs")
+    bound = MAX_RUNS if max_runs is None else max_runs
+    if max_runs is None and key_bound is not None:
+        bound = _int(f"{where}max_runs", key_bound, 1)
+    variants, runs = study_size(d, n_controllers, where)
+    if runs > bound:
+        raise ConfigError(f"{where}study size: {variants:,} variants x {n_controllers} controllers = {runs:,} runs "
+                          f"(about {runs * RUN_BYTES / 2**30:.3g} GiB of results) exceeds max_runs = {bound:,}; "
+                          f"raise it with max_runs = N in the study file or --max-runs N")  # fmt: skip
+    return bound
 OUTPUT_KEYS = ("metric", "heatmap", "record", "decimate")
 
 
@@ -332,14 +381,21 @@ def _int(key: str, v, lo: int) -> int:
     return v
 
 
-def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "") -> Study:
-    """Validate a parsed study TOML table and build the :class:`Study`."""
+def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_runs: int | None = None) -> Study:
+    """Validate a parsed study TOML table and build the :class:`Study`.
+
+    ``max_runs`` (default: the file's ``max_runs`` key, else :data:`MAX_RUNS`) bounds the
+    study's size; it is checked first, from the counts alone (:func:`check_size`).
+    """
     where = f"{source}: " if source else ""
     if not isinstance(d, dict):
         raise ConfigError(f"{where}study: must be a table")
     for k in d:
         if k not in STUDY_KEYS:
             raise ConfigError(f"{where}{k}: unknown study key (allowed: {', '.join(STUDY_KEYS)})")
+    ctrl_guess = d.get("controllers")
+    n_ctrl = len(ctrl_guess) if isinstance(ctrl_guess, list) and ctrl_guess else len(CONTROLLER_KINDS)
+    check_size(d, n_ctrl, max_runs, where)
     if "scenario" not in d or not isinstance(d["scenario"], str):
         raise ConfigError(f"{where}scenario: missing (a built-in scenario name or a scenario TOML file)")
     base_scn = _load_base(d["scenario"], base_dir, where)
@@ -462,7 +518,11 @@ def _check_values(study: Study, where: str) -> None:
                     scenario_from_dict(apply_overrides(study.base, {k: v for k in p.keys}), study.base_dir,
                                        reference=ref)  # fmt: skip
             except ConfigError as exc:
-                raise ConfigError(f"{where}param {p.name} = {v!r}: {exc}") from None
+                msg = str(exc)
+                named = msg.split(":", 1)[0]
+                if named not in p.keys:  # a cross-field check names the other key: name the varied one first
+                    msg = f"{', '.join(p.keys)}: refused by the scenario ({msg})"
+                raise ConfigError(f"{where}param {p.name} = {v!r}: {msg}") from None
 
 
 def study_from_dict(d: dict) -> Study:
@@ -481,8 +541,8 @@ def builtin_study_path(name: str) -> Path:
     return Path(str(resources.files("wmr_adrc.batch") / "builtin" / f"{name}.toml"))
 
 
-def load_study(source: str | Path) -> Study:
-    """Load a built-in study by name (``"paper-robustness"``) or a study TOML file."""
+def load_study(source: str | Path, max_runs: int | None = None) -> Study:
+    """Load a built-in study by name (``"paper-robustness"``) or a study file; ``max_runs``: :func:`check_size`."""
     src = str(source)
     if src in BUILTIN_STUDIES:
         path = builtin_study_path(src)
@@ -490,11 +550,14 @@ def load_study(source: str | Path) -> Study:
         path = Path(src)
         if not path.exists():
             raise ConfigError(f"{src}: no such study file (built-in studies: {', '.join(BUILTIN_STUDIES)})")
-    return study_from_table(read_toml(path), path.parent, str(path))
+    return study_from_table(read_toml(path), path.parent, str(path), max_runs=max_runs)
 
 
 __all__ = [
     "BUILTIN_STUDIES",
+    "MAX_RUNS",
+    "check_size",
+    "study_size",
     "Param",
     "Study",
     "apply_overrides",

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import json
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 from wmr_adrc.errors import ConfigError
+
+#: default bound on the memory of a run's records [GiB] (``--max-memory`` raises it)
+MAX_MEMORY_GIB = 1.0
 
 
 def add_parser(sub):
@@ -17,6 +22,8 @@ def add_parser(sub):
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--analysis", action="store_true",
                    help="add the observer analysis: frequency responses, observers compared (table, figures)")
+    p.add_argument("--max-memory", type=float, default=MAX_MEMORY_GIB, metavar="GIB",
+                   help=f"refuse a run whose records need more than this (default {MAX_MEMORY_GIB:g} GiB)")
     p.set_defaults(func=run)
 
 
@@ -39,6 +46,39 @@ def results_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
+def check_run_size(scenario, n_controllers: int, max_gib: float) -> None:
+    """Refuse a run whose records (every sample, every column, per controller) exceed ``max_gib``.
+
+    Checked from the counts before anything is allocated or written: ``duration = 1e9``
+    is one line naming the key, not an allocation failure.
+    """
+    from wmr_adrc.simulation.kernel import REC_SIZE
+
+    n = scenario.n_samples
+    need = n * REC_SIZE * 8 * n_controllers
+    if need > max_gib * 2**30:
+        raise ConfigError(f"duration: {scenario.duration:g} s at sample_time {scenario.sample_time:g} s is {n:,} "
+                          f"samples; recording them for {n_controllers} controller(s) needs {need / 2**30:.3g} GiB, "
+                          f"more than --max-memory {max_gib:g} GiB")  # fmt: skip
+
+
+def install(tmp: Path, out: Path) -> None:
+    """Move the finished outputs from ``tmp`` into ``out``; drop time series of an earlier run that this one replaces.
+
+    Every file was complete before the first is moved, so a failed run leaves ``out`` as it was.
+    """
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out: cannot create {out}: {exc.strerror}") from None
+    new = {f.name for f in tmp.iterdir()}
+    for old in out.glob("timeseries_*.csv"):
+        if old.name not in new:
+            old.unlink()
+    for f in tmp.iterdir():
+        shutil.move(str(f), str(out / f.name))
+
+
 def run(args) -> int:
     from wmr_adrc.scenario import load_scenario, scenario_to_toml
     from wmr_adrc.simulation import simulate_all
@@ -50,30 +90,34 @@ def run(args) -> int:
         bad = [c for c in ctrls if c not in ("fbtc", "fsmc", "fbadrc")]
         if bad or not ctrls:
             raise ConfigError(f"--controllers: unknown controller {bad[0] if bad else ''!r} (fbtc, fsmc, fbadrc)")
+    if not args.max_memory > 0:
+        raise ConfigError(f"--max-memory: must be > 0, got {args.max_memory:g}")
+    check_run_size(scenario, len(ctrls), args.max_memory)
     out = Path(args.out) if args.out else Path("out") / scenario.name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot create {out}: {exc.strerror}") from None
-    results = simulate_all(scenario, ctrls)
-    metrics = {name: r.metrics for name, r in results.items()}
-    for name, r in results.items():
-        r.to_csv(out / f"timeseries_{name}.csv")
-    write_json(out / "metrics.json", metrics)
-    (out / "scenario.toml").write_text(scenario_to_toml(scenario))
-    figures = []
-    if not args.no_figures:
-        from wmr_adrc.plotting import save_figures
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {out} exists and is not a directory")
+    with tempfile.TemporaryDirectory(prefix="wmr-adrc-run-") as tmpname:
+        tmp = Path(tmpname)
+        results = simulate_all(scenario, ctrls)
+        metrics = {name: r.metrics for name, r in results.items()}
+        for name, r in results.items():
+            r.to_csv(tmp / f"timeseries_{name}.csv")
+        write_json(tmp / "metrics.json", metrics)
+        (tmp / "scenario.toml").write_text(scenario_to_toml(scenario))
+        figures = []
+        if not args.no_figures:
+            from wmr_adrc.plotting import save_figures
 
-        figures = save_figures(results, scenario, out)
-    analysis = None
-    if args.analysis:
-        from wmr_adrc.cli.analysis_output import write_analysis
+            figures = save_figures(results, scenario, tmp)
+        analysis = None
+        if args.analysis:
+            from wmr_adrc.cli.analysis_output import write_analysis
 
-        sensor = getattr(scenario, "sensor", None)  # measurement noise, where the scenario has it
-        files, analysis = write_analysis(scenario, out, figures=not args.no_figures,
-                                         noise_xy=float(getattr(sensor, "noise_xy", 0.0) or 0.0))
-        figures = [*figures, *(out / f for f in files)]
+            sensor = getattr(scenario, "sensor", None)  # measurement noise, where the scenario has it
+            files, analysis = write_analysis(scenario, tmp, figures=not args.no_figures,
+                                             noise_xy=float(getattr(sensor, "noise_xy", 0.0) or 0.0))
+            figures = [*figures, *(tmp / f for f in files)]
+        install(tmp, out)
     s = scenario
     print(f"scenario {s.name}: {s.duration:g} s, dt {s.dt:g} s, sample_time {s.sample_time:g} s")
     print(results_table(metrics))
