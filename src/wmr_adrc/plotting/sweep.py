@@ -28,6 +28,34 @@ def _col(table, name):
     return np.asarray(table.column(name).to_numpy(zero_copy_only=False))
 
 
+def _labels(values) -> list[str]:
+    """Shortest ``%g`` labels (3 to 12 significant digits) that tell the values apart."""
+    for digits in range(3, 13):
+        out = [f"{v:.{digits}g}" for v in values]
+        if len(set(out)) == len(out):
+            return out
+    return out
+
+
+def _ticks(axis, centres: np.ndarray, binned: bool, extent) -> None:
+    """Ticks at the cell centres (at most as many as fit: no overlapping labels, no offset text).
+
+    A grid parameter gets its own values as ticks (thinned evenly when there are many);
+    a binned (random) one gets a few round positions inside its range.
+    """
+    pos = np.asarray(centres, dtype=float)
+    if binned:
+        from matplotlib.ticker import MaxNLocator
+
+        pos = np.array([t for t in MaxNLocator(5).tick_values(*extent) if extent[0] <= t <= extent[1]])
+    labels = _labels(pos)
+    room = max(2, min(8, 44 // max(len(s) for s in labels)))  # about 44 characters across an axis
+    step = int(np.ceil(pos.size / room))
+    keep = np.arange(0, pos.size, step)
+    axis.set_ticks(pos[keep], [labels[i] for i in keep])
+    axis.set_ticks([], minor=True)
+
+
 def _levels(x: np.ndarray):
     """Cell index of every value and the cell centres (distinct values, or bins for many)."""
     u = np.unique(x)
@@ -78,6 +106,8 @@ def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", c
                 if np.isfinite(rate[j, i]) and rate[j, i] < 1.0:
                     ax.text(xc[i], yc[j], f"{100 * rate[j, i]:.0f}%", ha="center", va="center", fontsize=7,
                             color="w" if np.isfinite(med[j, i]) else "k")  # fmt: skip
+        _ticks(ax.xaxis, xc, np.unique(x).size > MAX_LEVELS, ext[0])
+        _ticks(ax.yaxis, yc, np.unique(y).size > MAX_LEVELS, ext[1])
         ax.set_title(LABELS.get(c, c))
         ax.set_xlabel(xparam)
         ax.set_ylabel(yparam)
