@@ -22,11 +22,17 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 
+# every benchmark BENCH_REPEATS times into one results file (medians, spread, machine, load,
+# date); the README's benchmark table is generated from it (benchmarks/report.py)
+BENCH_JSON ?= benchmarks/results/latest.json
+BENCH_REPEATS ?= 3
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_simulator.py
-	$(BIN)/python benchmarks/bench_planner.py
-	$(BIN)/python benchmarks/bench_batch.py --variants 10000 --loop 100
-	$(BIN)/python benchmarks/bench_realtime.py
+	rm -f $(BENCH_JSON)
+	$(BIN)/python benchmarks/bench_simulator.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
+	$(BIN)/python benchmarks/bench_planner.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
+	$(BIN)/python benchmarks/bench_batch.py --variants 10000 --loop 100 --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
+	$(BIN)/python benchmarks/bench_realtime.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
+	$(BIN)/python benchmarks/report.py $(BENCH_JSON) README.md
 
 clean:
 	rm -rf out build .pytest_cache

@@ -12,6 +12,7 @@ x, y ~ N(1, 0.2) m) with one controller through the whole study pipeline
 chunks), then the single-run simulator ``simulate(scenario, controller, record=False)``
 looped in Python over the first ``--loop`` of the same variants, and prints controller
 steps per second, wall time, peak memory (max RSS of this process) and the ratio.
+``--repeats R`` runs it all R times (medians and spread); ``--json PATH`` writes them.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import sys
 import tempfile
 import time
 
+from results import add_arguments, run_and_save
 from wmr_adrc.batch import run_study, study_from_table
 from wmr_adrc.batch.engine import _run_packed
 from wmr_adrc.batch.study import apply_overrides
@@ -66,8 +68,17 @@ def main(argv=None) -> int:
     ap.add_argument("--loop", type=int, default=200, help="variants for the single-run Python loop")
     ap.add_argument("--duration", type=float, default=10.0, help="scenario duration [s] (paper: 10)")
     ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
+    add_arguments(ap)
+    runs = run_and_save("bench_batch", measure, ap.parse_args(argv), UNITS)
+    return 0 if all(r["same_as_loop"] for r in runs) else 1
 
+
+UNITS = {"wall_s": "s", "msteps_per_s": "M/s", "cores_busy": "cores", "peak_mb": "MB", "loop_ms_per_run": "ms",
+         "ratio_loop": "x", "kernel_ms_per_run_one_core": "ms"}  # fmt: skip
+
+
+def measure(args) -> dict:
+    """One run of the benchmark; the numbers of the README table."""
     load0 = os.getloadavg()[0]
     study = study_from_table(study_table(args.variants, args.controller, args.duration, args.seed))
     steps = study.n_runs * scenario_from_dict(study.base).n_samples
@@ -116,7 +127,10 @@ def main(argv=None) -> int:
           f"{steps / study.n_runs / best / 1e6:.2f} M controller steps/s, variant building {build * 1e3:.3f} ms; "
           f"on {workers} idle cores: ~{study.n_runs * (best + build) / workers:.1f} s")  # fmt: skip
     print(f"ratio batch / loop: {per_run * study.n_runs / wall:.1f}x   (same rmse_after bit for bit: {same})")
-    return 0 if same else 1
+    return {"variants": args.variants, "runs": study.n_runs, "wall_s": wall, "msteps_per_s": steps / wall / 1e6,
+            "cores_busy": cpu / wall, "peak_mb": mem, "loop_ms_per_run": per_run * 1e3,
+            "ratio_loop": per_run * study.n_runs / wall, "kernel_ms_per_run_one_core": best * 1e3,
+            "same_as_loop": same}  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ defined (free boundary speeds), cold (NLP construction included) and warm (cache
 Each result is checked on the same dense 1 ms grid: worst obstacle penetration (into
 the obstacle inflated by the clearance) and worst room violation.
 
-Run: ``.venv/bin/python benchmarks/bench_planner.py [--repeat N] [--points M]``.
+Run: ``.venv/bin/python benchmarks/bench_planner.py [--repeat N] [--points M] [--repeats R] [--json PATH]``
+(``--repeat``: timed plans in a run; ``--repeats``: whole runs, for medians and spread).
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ import time
 import warnings
 
 import numpy as np
+
+from results import add_arguments, run_and_save
 
 
 def unicycle_flat_system():
@@ -120,8 +123,18 @@ def main(argv=None) -> int:
     ap.add_argument("--pc-repeat", type=int, default=3, help="timed runs of python-control")
     ap.add_argument("--points", type=int, default=41, help="python-control time points")
     ap.add_argument("--speeds", type=float, nargs=2, default=(0.5, 0.3), help="fixed boundary speeds [m/s]")
-    args = ap.parse_args(argv)
+    add_arguments(ap)
+    run_and_save("bench_planner", measure, ap.parse_args(argv), UNITS)
+    return 0
 
+
+UNITS = {"ours_ms": "ms", "ours_free_ms": "ms", "ours_cold_s": "s", "ours_free_cold_s": "s",
+         "python_control_s": "s", "ratio_python_control": "x", "ours_penetration_m": "m",
+         "python_control_penetration_m": "m"}  # fmt: skip
+
+
+def measure(args) -> dict:
+    """One run of the benchmark; the numbers of the README table."""
     from wmr_adrc.trajectories import optimal
 
     load_before = os.getloadavg()[0]
@@ -181,7 +194,9 @@ def main(argv=None) -> int:
     for label, med, *_, rep in rows:
         print(f"{label}: {rep.rounds} round(s), {rep.iterations} IPOPT iterations, cost {rep.cost:.4f}, "
               f"100 ms target {'met' if med <= 0.1 else 'NOT met'} (median {1e3 * med:.0f} ms)")  # fmt: skip
-    return 0
+    return {"ours_ms": 1e3 * rows[0][1], "ours_free_ms": 1e3 * rows[1][1], "ours_cold_s": rows[0][4],
+            "ours_free_cold_s": rows[1][4], "python_control_s": pc_med, "ratio_python_control": pc_med / ours,
+            "ours_penetration_m": max(rows[0][5], rows[1][5]), "python_control_penetration_m": pc_pen}  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -6,15 +6,17 @@ so the controller sees a realistic stream. pyadrc's ``StateSpace`` (one channel 
 second-order discrete ADRC, the reference tool) is timed in the same process, with
 the same timer, on a step response of a double integrator.
 
-Run: ``python benchmarks/bench_realtime.py [n_calls]``.
+Run: ``python benchmarks/bench_realtime.py [n_calls] [--repeats N] [--json PATH]``.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
 
 import numpy as np
+
+from results import add_arguments, run_and_save
 
 
 def median_ns(fn, args_list, repeat: int = 3) -> float:
@@ -32,9 +34,9 @@ def median_ns(fn, args_list, repeat: int = 3) -> float:
     return float(min(best))
 
 
-def main(argv=None) -> None:
-    args = sys.argv[1:] if argv is None else argv
-    n = int(args[0]) if args else 10000
+def measure(args) -> dict:
+    """One run: the medians of single update() and pyadrc calls [us] and their ratio."""
+    n = args.n_calls
     from wmr_adrc.realtime import RealtimeController
     from wmr_adrc.scenario import load_scenario, scenario_from_dict
     from wmr_adrc.simulation import simulate
@@ -79,6 +81,18 @@ def main(argv=None) -> None:
     print(f"pyadrc {pyadrc.__version__ if hasattr(pyadrc, '__version__') else ''} StateSpace(order=2) one channel, "
           f"one call median: {theirs / 1000:.2f} us")  # fmt: skip
     print(f"ratio pyadrc / update(): {theirs / ours:.1f}x  (target: update() <= 5 us)")
+    return {"update_us": ours / 1000, "pyadrc_us": theirs / 1000, "ratio_pyadrc": theirs / ours,
+            "saturated_pct": 100 * saturated, "calls": n}  # fmt: skip
+
+
+UNITS = {"update_us": "us", "pyadrc_us": "us", "ratio_pyadrc": "x", "saturated_pct": "%"}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("n_calls", nargs="?", type=int, default=10000, help="update() calls timed (default 10000)")
+    add_arguments(ap)
+    run_and_save("bench_realtime", measure, ap.parse_args(argv), UNITS)
 
 
 if __name__ == "__main__":

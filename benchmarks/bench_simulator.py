@@ -14,6 +14,8 @@ Also measured: a fresh process's start-up (import + load compiled code from the 
 first run), and, with an empty cache, the cold compile.
 
 Usage: python benchmarks/bench_simulator.py [--repeat N] [--scenario NAME|FILE] [--skip-cold]
+[--repeats R] [--json PATH] (``--repeat``: timed kernel calls in a run; ``--repeats``: whole runs,
+for medians and spread; the cold compile is measured in the first run only).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from results import add_arguments, run_and_save
 
 
 def continuous_closed_loop(s):
@@ -80,13 +84,22 @@ def fresh_process(env_extra=None) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def main():
+def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=30)
     ap.add_argument("--skip-cold", action="store_true", help="skip the cold-compile measurement")
     ap.add_argument("--scenario", default="paper", help="built-in name or TOML file (default paper)")
-    args = ap.parse_args()
+    add_arguments(ap)
+    run_and_save("bench_simulator", measure, ap.parse_args(argv), UNITS)
 
+
+UNITS = {"kernel_ms": "ms", "kernel_min_ms": "ms", "simulate_ms": "ms", "python_control_ms": "ms", "scipy_ms": "ms",
+         "ratio_python_control": "x", "ratio_scipy": "x", "startup_s": "s", "cold_s": "s",
+         "rmse_after_m": "m", "python_control_rmse_after_m": "m", "scipy_rmse_after_m": "m"}  # fmt: skip
+
+
+def measure(args) -> dict:
+    """One run of the benchmark; the numbers of the README table."""
     import control as ct
     from scipy.integrate import solve_ivp
 
@@ -135,6 +148,7 @@ def main():
     if not args.skip_cold:
         with tempfile.TemporaryDirectory() as d:
             cold = fresh_process({"NUMBA_CACHE_DIR": d})
+        args.skip_cold = True  # once per invocation (--repeats): it takes tens of seconds
 
     print(f"{s.name} scenario, FBADRC, {s.duration:g} s, dt = sample_time = {s.sample_time:g} s, "
           f"{os.cpu_count()} cores")
@@ -150,6 +164,10 @@ def main():
     print(f"load average during the run: {os.getloadavg()[0]:.2f} (shared machine: compare ratios, not times)")
     print(f"target: kernel <= 5 ms (median) -> {'met' if ours <= 5e-3 else 'NOT met'}; "
           f"start-up <= 3 s -> {'met' if warm <= 3 else 'NOT met'}")  # fmt: skip
+    return {"kernel_ms": ours * 1e3, "kernel_min_ms": ours_min * 1e3, "simulate_ms": ours_full * 1e3,
+            "python_control_ms": t_ct * 1e3, "scipy_ms": t_sp * 1e3, "ratio_python_control": t_ct / ours,
+            "ratio_scipy": t_sp / ours, "startup_s": warm, "cold_s": cold, "rmse_after_m": ours_rmse,
+            "python_control_rmse_after_m": ct_rmse, "scipy_rmse_after_m": sp_rmse}  # fmt: skip
 
 
 if __name__ == "__main__":

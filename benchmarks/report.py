@@ -1,0 +1,146 @@
+"""The README's benchmark table, generated from a results file written by ``make bench``.
+
+Usage: ``python benchmarks/report.py [RESULTS.json] [README.md]`` (defaults:
+``benchmarks/results/latest.json``, ``README.md``). Replaces what stands between the
+marker comments ``<!-- bench-table:begin -->`` and ``<!-- bench-table:end -->`` in the
+README with a table of medians (min-max over the repeated runs), the command of each
+benchmark as it was run, and the machine, load averages and date; ``--print`` only
+prints the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+from pathlib import Path
+
+BEGIN, END = "<!-- bench-table:begin -->", "<!-- bench-table:end -->"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _num(x: float) -> str:
+    """3 significant digits, no exponent for the sizes met here."""
+    if x == 0:
+        return "0"
+    if abs(x) >= 100:
+        return f"{x:.0f}"
+    return f"{x:.3g}"
+
+
+def cell(entry: dict, name: str, scale: float = 1.0, unit: str | None = None) -> str:
+    """``median unit (min-max)`` of one metric; ``n/a`` when it was not measured."""
+    m = entry["metrics"].get(name)
+    if m is None:
+        return "n/a"
+    u = unit if unit is not None else m.get("unit", "")
+    u = "" if u in ("", "x") else f" {u}"
+    med = _num(m["median"] * scale)
+    if entry["repeats"] > 1 and m["min"] != m["max"]:
+        return f"{med}{u} ({_num(m['min'] * scale)}-{_num(m['max'] * scale)})"
+    return f"{med}{u}"
+
+
+def ratio(entry: dict, name: str) -> str:
+    """``**median x**`` of a per-run ratio, with its spread."""
+    m = entry["metrics"].get(name)
+    if m is None:
+        return "n/a"
+    spread = f" {_num(m['min'])}-{_num(m['max'])}" if entry["repeats"] > 1 and m["min"] != m["max"] else ""
+    return f"**{_num(m['median'])}x**{spread}"
+
+
+def command(entry: dict) -> str:
+    argv = list(entry.get("argv", []))
+    argv = [a for i, a in enumerate(argv) if a != "--json" and (i == 0 or argv[i - 1] != "--json")]
+    if argv:
+        argv[0] = "benchmarks/" + Path(argv[0]).name
+    return "`python " + shlex.join(argv) + "`"
+
+
+ROWS = {
+    "bench_simulator": lambda e: (
+        "one paper run (10 s at 1 kHz), compiled kernel",
+        f"kernel {cell(e, 'kernel_ms')}; `simulate()` with setup and recording {cell(e, 'simulate_ms')}; "
+        f"fresh process start-up {cell(e, 'startup_s')}",
+        f"python-control `input_output_response` {cell(e, 'python_control_ms')} ({ratio(e, 'ratio_python_control')}), "
+        f"scipy `solve_ivp` {cell(e, 'scipy_ms')} ({ratio(e, 'ratio_scipy')})",
+    ),
+    "bench_planner": lambda e: (
+        "planning the paper problem",
+        f"{cell(e, 'ours_ms')} (first plan in a process {cell(e, 'ours_cold_s')}), worst penetration on the 1 ms "
+        f"grid {cell(e, 'ours_penetration_m')}",
+        f"python-control `flatsys.point_to_point` {cell(e, 'python_control_s')} ({ratio(e, 'ratio_python_control')}),"
+        f" worst penetration {cell(e, 'python_control_penetration_m')}",
+    ),
+    "bench_batch": lambda e: (
+        f"Monte Carlo, {int(e['metrics']['variants']['median']):,} paper runs, FBADRC, metrics only"
+        if "variants" in e["metrics"] else "Monte Carlo, metrics only",
+        f"{cell(e, 'wall_s')}, {cell(e, 'msteps_per_s', unit='M controller steps/s')}, "
+        f"{cell(e, 'cores_busy', unit='cores busy')}, peak memory {cell(e, 'peak_mb')}",
+        f"`simulate()` looped in Python: {cell(e, 'loop_ms_per_run')}/run ({ratio(e, 'ratio_loop')})",
+    ),
+    "bench_realtime": lambda e: (
+        "real-time `update()` (both channels, decoupling, limits)",
+        f"{cell(e, 'update_us')} median per call",
+        f"pyadrc `StateSpace`, one channel: {cell(e, 'pyadrc_us')} ({ratio(e, 'ratio_pyadrc')})",
+    ),
+}
+
+
+def table(results: dict) -> str:
+    """The markdown table and a line on where and when it was measured."""
+    lines = ["| benchmark | command | wmr-adrc: median (min-max of the runs) | reference tool (median ratio) |",
+             "|---|---|---|---|"]  # fmt: skip
+    machines, notes = [], []
+    for name, row in ROWS.items():
+        e = results.get(name)
+        if e is None:
+            continue
+        what, ours, theirs = row(e)
+        lines.append(f"| {what} | {command(e)} | {ours} | {theirs} |")
+        m = e["machine"]
+        machines.append(f"{m['cpu_model']}, {m['cpus_available']} of {m['cpu_count']} CPUs, {m['platform']}, "
+                        f"Python {m['python']}")  # fmt: skip
+        lb = "/".join(f"{x:g}" for x in e["load_before"]) or "n/a"
+        la = "/".join(f"{x:g}" for x in e["load_after"]) or "n/a"
+        notes.append(f"`{name}` {e['date']}, {e['repeats']} run(s), load average (1/5/15 min) {lb} before, {la} after")
+    if len(lines) == 2:
+        raise SystemExit("report.py: the results file has none of the benchmarks " + ", ".join(ROWS))
+    where = "; ".join(dict.fromkeys(machines))
+    out = [*lines, "", f"Measured on {where}. " + "; ".join(notes) + ".",
+           "Generated by `python benchmarks/report.py` from `benchmarks/results/latest.json` "
+           "(written by `make bench`)."]  # fmt: skip
+    return "\n".join(out)
+
+
+def replace_between(text: str, new: str) -> str:
+    """``text`` with what stands between the markers replaced by ``new`` (markers kept)."""
+    i, j = text.find(BEGIN), text.find(END)
+    if i < 0 or j < i:
+        raise SystemExit(f"report.py: the README has no {BEGIN} ... {END} markers")
+    return text[: i + len(BEGIN)] + "\n" + new + "\n" + text[j:]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("results", nargs="?", default=str(ROOT / "benchmarks" / "results" / "latest.json"))
+    ap.add_argument("readme", nargs="?", default=str(ROOT / "README.md"))
+    ap.add_argument("--print", action="store_true", help="print the table, change nothing")
+    args = ap.parse_args(argv)
+    try:
+        results = json.loads(Path(args.results).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise SystemExit(f"report.py: cannot read {args.results}: {exc}") from None
+    t = table(results)
+    if args.print:
+        print(t)
+        return 0
+    readme = Path(args.readme)
+    readme.write_text(replace_between(readme.read_text(), t))
+    print(f"wrote the benchmark table of {args.results} into {readme}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
