@@ -1,9 +1,12 @@
 """Numbers quoted in docs/realtime.md: anti-windup, start from rest, half gain, paper limits.
 
-Run: ``python benchmarks/realtime_report.py``.
+Run: ``python benchmarks/realtime_report.py [--only gate]``.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -29,7 +32,46 @@ def _row(label, m, extra=""):
             f"{m['final_error']:.2e} |{extra}")  # fmt: skip
 
 
+def _rmse_after(s, log) -> tuple[float, float]:
+    """rmse and max of the true tracking error for t >= metrics.after, from a loop's log."""
+    p = s.reference.derivatives(log["t"], 0)[0]
+    e = np.hypot(log["x"] - p[0], log["y"] - p[1])[log["t"] >= s.metrics.after]
+    return float(np.sqrt(np.mean(e**2))), float(np.max(e))
+
+
+def gate_report() -> None:
+    """What the innovation gate costs on honest noisy measurements, and what it buys against one outlier."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+    from realtime_loop import realtime_loop
+
+    base = load_scenario("paper-hermite").to_dict()
+    print("## innovation gate, FBADRC through RealtimeController (examples/realtime_loop.py), honest noisy sensor")
+    print("| scenario | sensor noise_xy [m] | gate [m] | gated samples | rmse_after [m] | max error after [m] |")
+    print("|---|---|---|---|---|---|")
+    for name, d in (("catchup (light wind, T = 10 ms)", CATCHUP), ("paper-hermite (wind to 4 m/s, T = 1 ms)", base)):
+        for sigma in (0.01, 0.05):
+            s = scenario_from_dict({**d, "sensor": {"noise_xy": sigma, "seed": 1}})
+            for gate in (None, 3 * sigma, 4 * sigma, 6 * sigma):
+                log = realtime_loop(s, "fbadrc", gate=gate)
+                rm, mx = _rmse_after(s, log)
+                g = "off" if gate is None else f"{gate:g} ({gate / sigma:g} sigma)"
+                print(f"| {name} | {sigma:g} | {g} | {int(log['gated'].sum())} of {log['t'].size} | {rm:.5f} | "
+                      f"{mx:.4f} |")  # fmt: skip
+    s = scenario_from_dict(base)
+    clean = realtime_loop(s, "fbadrc")
+    print("\none 5 km position sample at t = 5 s (noise-free sensor otherwise): largest deviation from the clean run")
+    for gate in (None, 0.5):
+        log = realtime_loop(s, "fbadrc", outliers={5000: (5000.0, 0.0)}, gate=gate)
+        dev = max(float(np.max(np.abs(log[c] - clean[c]))) for c in ("x", "y"))
+        late = log["t"] >= 6.0
+        dev1 = max(float(np.max(np.abs(log[c][late] - clean[c][late]))) for c in ("x", "y"))
+        print(f"gate {'off' if gate is None else gate}: {dev:.3g} m (after t = 6 s: {dev1:.3g} m)")
+
+
 def main() -> None:
+    if sys.argv[1:] == ["--only", "gate"]:
+        gate_report()
+        return
     print("## anti-windup (catch-up at max_wheel_speed = 8 rad/s, max_wheel_accel = 20 rad/s^2), FBADRC")
     print("| ESO fed | saturation_fraction | rmse [m] | max_error_after (t >= 6 s) [m] | final_error [m] |")
     print("|---|---|---|---|---|")
@@ -73,6 +115,8 @@ def main() -> None:
             m = simulate(scenario_from_dict(d), "fbadrc", record=False).metrics
             print(f"max_wheel_speed {W:g}, anti_windup {aw}: saturation_fraction {m['saturation_fraction']:.2f}, "
                   f"rmse {m['rmse']:.3f} m")  # fmt: skip
+    print()
+    gate_report()
 
 
 if __name__ == "__main__":

@@ -58,7 +58,7 @@ def realtime_loop(scenario, controller: str = "fbadrc", *, outliers: dict | None
     outliers = outliers or {}
     sl = scenario.slip
     sigx, sigy = scenario.disturbance_x.pack(), scenario.disturbance_y.pack()
-    log = {k: np.zeros(N) for k in ("t", "x", "y", "theta", "v", "w", "omega_r", "omega_l", "saturated")}
+    log = {k: np.zeros(N) for k in ("t", "x", "y", "theta", "v", "w", "omega_r", "omega_l", "saturated", "gated")}
     for k in range(N):
         t = k * T
         taken[k] = (x, y, th)
@@ -70,7 +70,8 @@ def realtime_loop(scenario, controller: str = "fbadrc", *, outliers: dict | None
             pose = (*outliers[k], pose[2])
         cmd = ctl.update(t, pose)  # ---- the controller sample
         for name, val in (("t", t), ("x", x), ("y", y), ("theta", th), ("v", cmd.v), ("w", cmd.w),
-                          ("omega_r", cmd.omega_r), ("omega_l", cmd.omega_l), ("saturated", cmd.saturated)):
+                          ("omega_r", cmd.omega_r), ("omega_l", cmd.omega_l), ("saturated", cmd.saturated),
+                          ("gated", cmd.gated)):
             log[name][k] = val  # fmt: skip
         if k == N - 1:
             break
