@@ -96,7 +96,7 @@ def test_a_file_that_is_not_utf8_is_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "wmr_adrc.cli.main", "run", str(p), "--out", str(out)],
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2 and not out.exists()
-    want = f"wmr-adrc: error: {p}: not UTF-8 text (byte 0xe9 at offset 11); TOML files must be UTF-8"
+    want = f"wmr-adrc: error: {p}: not UTF-8 text (byte 0xe9 at offset 11)"
     assert r.stderr.strip() == want
 
 

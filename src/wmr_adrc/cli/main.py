@@ -16,8 +16,6 @@ from wmr_adrc.errors import WmrAdrcError
 
 #: subcommand modules under wmr_adrc.cli
 COMMANDS = ["run", "config", "plan", "tune", "sweep"]
-#: the positional file arguments of the subcommands, named in a one-line error about a file
-_FILE_ARGS = ("scenario", "study", "file")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,12 +43,6 @@ def main(argv=None) -> int:
     except WmrAdrcError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         sys.stderr.write(f"wmr-adrc: error: {msg}\n")
-        return 2
-    except UnicodeDecodeError as exc:  # a TOML file with a byte that is not UTF-8 (TOML files are UTF-8)
-        src = next((getattr(args, a) for a in _FILE_ARGS if getattr(args, a, None)), "input")
-        where = f"{src}" if args.command != "sweep" else f"{src} (or the scenario file it names)"
-        sys.stderr.write(f"wmr-adrc: error: {where}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
-                         f"{exc.start}); TOML files must be UTF-8\n")  # fmt: skip
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("wmr-adrc: interrupted\n")
