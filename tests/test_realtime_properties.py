@@ -132,3 +132,27 @@ def test_raise_policy_is_as_if_the_bad_inputs_never_came(lim, controller, plan):
         t += 0.001
         assert a.update(t, good) == b.update(t, good)
         np.testing.assert_array_equal(a.estimates, b.estimates)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    lim=limits,
+    controller=st.sampled_from(["fbadrc", "fsmc", "fbtc"]),
+    timeout=st.floats(0.0, 0.01),
+    gate=st.one_of(st.none(), st.floats(0.01, 5.0)),
+    max_gap=st.sampled_from([0.002, 0.01, 0.5]),
+    stream=st.lists(st.tuples(step, pose), min_size=1, max_size=80),
+)
+def test_hold_timeouts_stop_ramps_gates_and_gaps_stay_within_limits(lim, controller, timeout, gate, max_gap, stream):
+    # short hold timeouts make the stop ramp, re-initialisations and the gate happen inside short streams
+    s = _scenario(lim)
+    ctl = RealtimeController(s, controller, on_bad_input="hold", hold_timeout=timeout, gate=gate, max_gap=max_gap)
+    v0 = min(0.6, 0.9 * R * dict(lim).get("max_wheel_speed", 1e9), 0.9 * dict(lim).get("max_v", 1e9))
+    ctl.reset((0.0, 0.0, 0.785), v0)
+    t, prev_w = 0.0, 0.0
+    for dt, p in stream:
+        t = t + dt
+        cmd = ctl.update(t, p)
+        _check(cmd, prev_w, dict(lim), s.sample_time)
+        assert not (cmd.stopping and not cmd.degraded)
+        prev_w = cmd.w
