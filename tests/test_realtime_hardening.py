@@ -307,3 +307,17 @@ def test_reset_refuses_a_v0_whose_wheel_speed_rounds_above_the_limit(W, r):
     if bad is not None:
         with pytest.raises(ConfigError, match="max_wheel_speed"):
             ctl.reset((0.0, 0.0, 0.0), float(bad))
+
+
+def test_the_buffer_layout_is_declared_once_by_name():
+    from wmr_adrc.realtime import controller as C
+
+    ctl = _ctl()
+    buf = ctl._buf
+    assert [int(buf[1 + i]) for i in range(len(C.BUFFER_PARTS))] == sorted(int(buf[1 + i]) for i in range(14))
+    for i, name in enumerate(C.BUFFER_PARTS):
+        view = ctl._view[name]
+        off = (view.__array_interface__["data"][0] - buf.__array_interface__["data"][0]) // 8
+        assert int(buf[1 + i]) == off and buf[off] == view[0]  # the header slot of each part names its offset
+    assert ctl._view["st"].size == len(C.STATE_FIELDS) and ctl._view["st"][C.ST_HOLD_TIMEOUT] == 0.2
+    assert ctl._view["st"][C.ST_MAX_GAP] == 0.5 and ctl._view["st"][C.ST_GATE] == math.inf
