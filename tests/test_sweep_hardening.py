@@ -99,3 +99,29 @@ def test_local_dask_cluster_opens_no_dashboard():
             finally:
                 client.close()
                 cluster.close()
+
+
+def test_a_study_of_long_runs_is_refused_by_its_work(tmp_path):
+    grid = "[[param]]\nkey = \"slip.mu_t\"\nrange = [0.0, 0.5, 2]\n"
+    p = tmp_path / "w.toml"
+    p.write_text(BASE + "[set]\nduration = 1e8\n" + grid)  # 2 runs of 1e11 samples: weeks of work
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"w\.toml: study work: 2 runs x 100,000,000,001 controller samples"):
+        load_study(p)
+    assert time.perf_counter() - t0 < 5.0
+    durations = "[[param]]\nkey = \"duration\"\nvalues = [3.0, 20.0]\n"
+    with pytest.raises(ConfigError, match="max_steps"):  # a varied duration counts with its longest value
+        load_study(_file(tmp_path, "max_steps = 40001\n" + durations, "d.toml"))
+    assert load_study(_file(tmp_path, "max_steps = 40002\n" + durations, "e.toml")).n_runs == 2
+
+
+def test_the_estimate_times_a_short_probe_of_a_long_base(tmp_path, monkeypatch):
+    from wmr_adrc.cli import sweep
+
+    p = tmp_path / "long.toml"
+    p.write_text(BASE + "[set]\nduration = 40.0\n[[param]]\nkey = \"slip.mu_t\"\nrange = [0.0, 0.5, 2]\n")
+    st = load_study(p)
+    seen = []
+    monkeypatch.setattr("wmr_adrc.simulation.simulate", lambda s, c, record: seen.append(s.duration))
+    assert sweep.estimate_wall_time(st, 1) >= 0.0
+    assert seen == [sweep.PROBE_SECONDS] * 2  # not the 40 s base

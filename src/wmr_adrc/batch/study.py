@@ -328,11 +328,13 @@ def _param(i: int, d: dict, where: str) -> Param:
 
 
 STUDY_KEYS = ("name", "scenario", "controllers", "seed", "samples", "chunk_size", "set", "param", "output",
-              "max_runs")  # fmt: skip
+              "max_runs", "max_steps")  # fmt: skip
 #: default bound on a study's runs (variants x controllers); raise it with ``max_runs`` or ``--max-runs``
 MAX_RUNS = 1_000_000
-#: bytes a run takes in memory: its results row (about 48 float64 columns) and its share of the draws
+#: bytes a run takes in memory, an estimate: its results row (about 30 columns) and its share of the draws
 RUN_BYTES = 512
+#: default bound on a study's controller samples (runs x samples per run): about 2 h at 13 M steps/s
+MAX_STEPS = 10**11
 
 
 def study_size(d: dict, n_controllers: int, where: str = "") -> tuple[int, int]:
@@ -383,11 +385,43 @@ def _int(key: str, v, lo: int) -> int:
     return v
 
 
-def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_runs: int | None = None) -> Study:
+def study_steps(d: dict, runs: int, scn) -> int:
+    """Controller samples of the whole study, from the base scenario (the longest varied duration counts)."""
+    duration, T = scn.duration, scn.sample_time
+    for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
+        if not isinstance(q, dict):
+            continue
+        keys = [q["key"]] if "key" in q else q.get("keys", [])
+        vals = q.get("values") if isinstance(q.get("values"), list) else q.get("range", [])[:2]
+        nums = [v for v in vals if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)]
+        if "duration" in keys and nums:
+            duration = max(duration, max(nums))
+        if "sample_time" in keys and nums and min(nums) > 0:
+            T = min(T, min(nums))
+    return runs * (int(duration / T) + 1)
+
+
+def check_steps(d: dict, runs: int, scn, max_steps: int | None, where: str = "") -> None:
+    """Refuse a study of more than ``max_steps`` controller samples (default :data:`MAX_STEPS`)."""
+    bound = MAX_STEPS if max_steps is None else max_steps
+    if max_steps is None and d.get("max_steps") is not None:
+        bound = _int(f"{where}max_steps", d["max_steps"], 1)
+    steps = study_steps(d, runs, scn)
+    if steps > bound:
+        hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
+        raise ConfigError(f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples = "
+                          f"{steps:.3g} steps exceeds max_steps = {bound:.3g} (about {hours:.3g} h at 13 M "
+                          f"steps/s); raise it with max_steps = N in the study file or --max-steps N")  # fmt: skip
+
+
+def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_runs: int | None = None,
+                     max_steps: int | None = None) -> Study:  # fmt: skip
     """Validate a parsed study TOML table and build the :class:`Study`.
 
     ``max_runs`` (default: the file's ``max_runs`` key, else :data:`MAX_RUNS`) bounds the
     study's size; it is checked first, from the counts alone (:func:`check_size`).
+    ``max_steps`` (default: the file's key, else :data:`MAX_STEPS`) bounds its work, checked
+    once the base scenario is known, before any grid value is (:func:`check_steps`).
     """
     where = f"{source}: " if source else ""
     if not isinstance(d, dict):
@@ -398,6 +432,7 @@ def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_
     ctrl_guess = d.get("controllers")
     n_ctrl = len(ctrl_guess) if isinstance(ctrl_guess, list) and ctrl_guess else len(CONTROLLER_KINDS)
     check_size(d, n_ctrl, max_runs, where)
+    _, runs = study_size(d, n_ctrl, where)
     if "scenario" not in d or not isinstance(d["scenario"], str):
         raise ConfigError(f"{where}scenario: missing (a built-in scenario name or a scenario TOML file)")
     base_scn = _load_base(d["scenario"], base_dir, where)
@@ -413,6 +448,7 @@ def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_
             scn = scenario_from_dict(base, base_scn.base_dir, reference=ref)
     except ConfigError as exc:
         raise ConfigError(f"{where}set: {exc}") from None
+    check_steps(d, runs, scn, max_steps, where)
     base = scenario_to_dict(scn)
     base_scenario(base, base_scn.base_dir, scn)
     ctrls = d.get("controllers", list(scn.controllers))
@@ -543,7 +579,7 @@ def builtin_study_path(name: str) -> Path:
     return Path(str(resources.files("wmr_adrc.batch") / "builtin" / f"{name}.toml"))
 
 
-def load_study(source: str | Path, max_runs: int | None = None) -> Study:
+def load_study(source: str | Path, max_runs: int | None = None, max_steps: int | None = None) -> Study:
     """Load a built-in study by name (``"paper-robustness"``) or a study file; ``max_runs``: :func:`check_size`."""
     src = str(source)
     if src in BUILTIN_STUDIES:
@@ -552,13 +588,15 @@ def load_study(source: str | Path, max_runs: int | None = None) -> Study:
         path = Path(src)
         if not path.exists():
             raise ConfigError(f"{src}: no such study file (built-in studies: {', '.join(BUILTIN_STUDIES)})")
-    return study_from_table(read_toml(path), path.parent, str(path), max_runs=max_runs)
+    return study_from_table(read_toml(path), path.parent, str(path), max_runs=max_runs, max_steps=max_steps)
 
 
 __all__ = [
     "BUILTIN_STUDIES",
     "MAX_RUNS",
+    "MAX_STEPS",
     "check_size",
+    "check_steps",
     "study_size",
     "Param",
     "Study",

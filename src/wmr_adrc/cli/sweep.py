@@ -5,7 +5,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from wmr_adrc.errors import ConfigError
+from wmr_adrc.errors import ConfigError, WmrAdrcError
+
+#: the estimate times a run of at most this duration [s] of the base scenario and scales it
+PROBE_SECONDS = 10.0
 
 
 def add_parser(sub):
@@ -21,6 +24,8 @@ def add_parser(sub):
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--max-runs", type=int, metavar="N",
                    help="refuse a study of more runs than this (default: the study's max_runs, else 1,000,000)")
+    p.add_argument("--max-steps", type=int, metavar="N",
+                   help="refuse a study of more controller samples than this (default: max_steps, else 1e11)")
     p.set_defaults(func=run)
 
 
@@ -44,12 +49,19 @@ def estimate_wall_time(study, workers: int) -> float:
     from wmr_adrc.simulation import simulate
 
     base = base_scenario(study.base, study.base_dir)
+    probe, scale = base, 1.0
+    if base.duration > PROBE_SECONDS:  # time a shorter run and scale it by the samples
+        try:
+            probe = base.replace(duration=PROBE_SECONDS, metrics={"after": min(base.metrics.after, PROBE_SECONDS / 2)})
+            scale = base.n_samples / probe.n_samples
+        except WmrAdrcError:
+            probe, scale = base, 1.0
     per_variant = 0.0
     for c in study.controllers:
-        simulate(base, c, record=False)
+        simulate(probe, c, record=False)
         t0 = time.perf_counter()
-        simulate(base, c, record=False)
-        per_variant += time.perf_counter() - t0
+        simulate(probe, c, record=False)
+        per_variant += (time.perf_counter() - t0) * scale
     return per_variant * study.n_variants / max(1, min(workers, study.n_chunks))
 
 
@@ -58,9 +70,10 @@ def run(args) -> int:
 
     from wmr_adrc.batch import load_study, run_study
 
-    if args.max_runs is not None and args.max_runs < 1:
-        raise ConfigError(f"--max-runs: must be >= 1, got {args.max_runs}")
-    study = load_study(args.study, max_runs=args.max_runs)
+    for flag, v in (("--max-runs", args.max_runs), ("--max-steps", args.max_steps)):
+        if v is not None and v < 1:
+            raise ConfigError(f"{flag}: must be >= 1, got {v}")
+    study = load_study(args.study, max_runs=args.max_runs, max_steps=args.max_steps)
     out = Path(args.out) if args.out else Path("out") / f"sweep-{study.name}"
     workers = args.workers or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
     est = estimate_wall_time(study, workers)
