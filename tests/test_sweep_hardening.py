@@ -4,9 +4,11 @@ import time
 import warnings
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wmr_adrc.batch import study as study_mod
-from wmr_adrc.batch.study import MAX_RUNS, load_study, study_size
+from wmr_adrc.batch.study import MAX_RUNS, load_study, study_from_table, study_size
 from wmr_adrc.cli.main import main
 from wmr_adrc.errors import ConfigError
 
@@ -125,3 +127,23 @@ def test_the_estimate_times_a_short_probe_of_a_long_base(tmp_path, monkeypatch):
     monkeypatch.setattr("wmr_adrc.simulation.simulate", lambda s, c, record: seen.append(s.duration))
     assert sweep.estimate_wall_time(st, 1) >= 0.0
     assert seen == [sweep.PROBE_SECONDS] * 2  # not the 40 s base
+
+
+_grid = st.one_of(
+    st.integers(1, 4).map(lambda n: {"range": [0.0, 0.5, n]}),
+    st.lists(st.floats(0.0, 0.5), min_size=1, max_size=3).map(lambda v: {"values": v}),
+)
+
+
+@settings(max_examples=25, deadline=None)
+@given(grids=st.lists(_grid, min_size=0, max_size=2), samples=st.integers(1, 3), n_ctrl=st.integers(1, 3))
+def test_the_size_counted_from_the_file_is_the_study_size(grids, samples, n_ctrl):
+    keys = ["slip.mu_t", "slip.mu_s"]
+    params = [{"key": k, **g} for k, g in zip(keys, grids)] + [{"key": "slip.mu_w", "uniform": [0.0, 0.5]}]
+    d = {"scenario": "paper-hermite", "controllers": ["fbtc", "fsmc", "fbadrc"][:n_ctrl], "samples": samples,
+         "set": {"duration": 3.0}, "param": params}  # fmt: skip
+    study = study_from_table(d)
+    assert study_size(d, n_ctrl) == (study.n_variants, study.n_runs)
+    if study.n_runs > 1:  # the bound is exact: one run fewer is refused
+        with pytest.raises(ConfigError, match="exceeds max_runs"):
+            study_from_table(d, max_runs=study.n_runs - 1)
