@@ -68,7 +68,6 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.controllers.laws import (
     CP_B,
@@ -98,6 +97,7 @@ from wmr_adrc.errors import (
     TimestampJumpError,
 )
 from wmr_adrc.flatness.transform import apply_decoupling_cs
+from wmr_adrc.jit import njit
 from wmr_adrc.observers.eso import observer_update
 
 BAD_INPUT_POLICIES = ("raise", "hold")
