@@ -31,9 +31,12 @@ def _overlap(labels, renderer):
     ],
 )
 def test_tick_labels_do_not_overlap(xs, ys):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     fig = plot_heatmaps(_table(xs, ys), "a", "b")
-    fig.canvas.draw()
-    r = fig.canvas.get_renderer()
+    canvas = FigureCanvasAgg(fig)  # what savefig renders with
+    canvas.draw()
+    r = canvas.get_renderer()
     ax = fig.axes[0]
     for labels in (ax.get_xticklabels(), ax.get_yticklabels()):
         assert not _overlap(labels, r)

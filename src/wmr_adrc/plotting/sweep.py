@@ -1,4 +1,4 @@
-"""Figures of a parameter study (matplotlib, Agg). They read the results table; they never simulate.
+"""Figures of a parameter study (matplotlib, without pyplot). They read the results table; they never simulate.
 
 - :func:`plot_heatmaps`: per controller, a chosen metric over two varied parameters
   (median over the runs of each cell; cells where runs failed are marked with their
@@ -11,13 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from wmr_adrc.plotting.figures import COLORS, LABELS  # noqa: E402
+from wmr_adrc.plotting.canvas import subplots
+from wmr_adrc.plotting.figures import COLORS, LABELS
 
 #: a parameter with more distinct values than this is binned (random sampling)
 MAX_LEVELS = 25
@@ -68,6 +65,8 @@ def _levels(x: np.ndarray):
 
 def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", controllers=None):
     """Per controller: median ``metric`` over the (xparam, yparam) cells. Returns the Figure."""
+    from matplotlib.patches import Rectangle
+
     ctrl = _col(table, "controller").astype(object)
     names = list(controllers) if controllers else list(dict.fromkeys(ctrl))
     x = _col(table, xparam).astype(float)
@@ -92,12 +91,11 @@ def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", c
         grids.append((med, rate))
     finite = np.concatenate([g[0][np.isfinite(g[0])] for g in grids] + [np.zeros(0)])
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names) + 1.0, 3.8), layout="constrained",
-                             squeeze=False)  # fmt: skip
+    fig, axes = subplots(1, len(names), (4.2 * len(names) + 1.0, 3.8), squeeze=False)
     im = None
     for ax, c, (med, rate) in zip(axes[0], names, grids):
         ext = _extent(xc), _extent(yc)
-        ax.add_patch(plt.Rectangle((ext[0][0], ext[1][0]), ext[0][1] - ext[0][0], ext[1][1] - ext[1][0],
+        ax.add_patch(Rectangle((ext[0][0], ext[1][0]), ext[0][1] - ext[0][0], ext[1][1] - ext[1][0],
                                    hatch="xx", fill=False, ec="0.6", lw=0, zorder=0))  # fmt: skip
         im = ax.imshow(med, origin="lower", aspect="auto", extent=(*ext[0], *ext[1]), vmin=vmin, vmax=vmax,
                        cmap="viridis", interpolation="nearest", zorder=1)  # fmt: skip
@@ -131,7 +129,7 @@ def plot_distribution(table, metric: str = "rmse_after", controllers=None):
     names = list(controllers) if controllers else list(dict.fromkeys(ctrl))
     val = _col(table, metric).astype(float)
     ok = (_col(table, "status").astype(object) == "ok") & np.isfinite(val)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained", width_ratios=[2, 1])
+    fig, (a1, a2) = subplots(1, 2, (10, 4), width_ratios=[2, 1])
     data = [val[(ctrl == c) & ok] for c in names]
     pos = [i for i, d in enumerate(data) if d.size]
     if pos:
@@ -163,11 +161,9 @@ def save_sweep_figures(table, study, out_dir) -> list[Path]:
         fig = plot_heatmaps(table, study.heatmap[0], study.heatmap[1], study.metric, study.controllers)
         paths.append(out / "heatmap.png")
         fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
     fig = plot_distribution(table, "rmse_after", study.controllers)
     paths.append(out / "distribution.png")
     fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
     return paths
 
 
