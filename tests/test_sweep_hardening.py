@@ -147,3 +147,11 @@ def test_the_size_counted_from_the_file_is_the_study_size(grids, samples, n_ctrl
     if study.n_runs > 1:  # the bound is exact: one run fewer is refused
         with pytest.raises(ConfigError, match="exceeds max_runs"):
             study_from_table(d, max_runs=study.n_runs - 1)
+
+
+@pytest.mark.parametrize("bad", ['range = 5', 'values = "x"', 'keys = "duration"\nrange = [1.0, 2.0, 2]'])
+def test_malformed_params_get_their_own_message_not_a_crash_in_the_counts(tmp_path, bad):
+    p = tmp_path / "m.toml"
+    p.write_text(BASE + "[[param]]\n" + ("key = \"duration\"\n" if "keys" not in bad else "") + bad + "\n")
+    with pytest.raises(ConfigError, match=r"m\.toml: param"):
+        load_study(p)

@@ -394,7 +394,12 @@ def study_steps(d: dict, runs: int, scn) -> int:
         if not isinstance(q, dict):
             continue
         keys = [q["key"]] if "key" in q else q.get("keys", [])
-        vals = q.get("values") if isinstance(q.get("values"), list) else q.get("range", [])[:2]
+        keys = keys if isinstance(keys, list) else []
+        vals: list = []
+        if isinstance(q.get("values"), list):
+            vals = q["values"]
+        elif isinstance(q.get("range"), list):
+            vals = q["range"][:2]
         nums = [v for v in vals if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)]
         if "duration" in keys and nums:
             duration = max(duration, max(nums))
