@@ -8,7 +8,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.settings.physics import PLANT_KINDS
 
 #: default bound on the memory of a run's records [GiB] (``--max-memory`` raises it)
 MAX_MEMORY_GIB = 1.0
@@ -19,6 +21,8 @@ def add_parser(sub):
     p.add_argument("scenario", help="built-in name (paper) or a TOML file")
     p.add_argument("--out", help="output directory (default out/NAME)")
     p.add_argument("--controllers", help="comma-separated subset, e.g. fsmc,fbadrc")
+    p.add_argument("--plant", choices=PLANT_KINDS,
+                   help="the plant to close the loop on (overrides [plant] kind): the paper's kinematics or MuJoCo")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--analysis", action="store_true",
                    help="add the observer analysis: frequency responses, observers compared (table, figures)")
@@ -80,16 +84,22 @@ def install(tmp: Path, out: Path) -> None:
 
 
 def run(args) -> int:
+    from wmr_adrc.plants import simulate_all
     from wmr_adrc.scenario import load_scenario, scenario_to_toml
-    from wmr_adrc.simulation import simulate_all
 
     scenario = load_scenario(args.scenario)
+    if args.plant and args.plant != scenario.plant.kind:
+        try:
+            scenario = scenario.replace(plant={"kind": args.plant})  # checked again: [slip] must be 0 on MuJoCo
+        except ConfigError as exc:
+            raise ConfigError(f"--plant {args.plant}: {exc}") from None
     ctrls = scenario.controllers
     if args.controllers:
         ctrls = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
-        bad = [c for c in ctrls if c not in ("fbtc", "fsmc", "fbadrc")]
+        bad = [c for c in ctrls if c not in CONTROLLER_KINDS]
         if bad or not ctrls:
-            raise ConfigError(f"--controllers: unknown controller {bad[0] if bad else ''!r} (fbtc, fsmc, fbadrc)")
+            names = ", ".join(CONTROLLER_KINDS)
+            raise ConfigError(f"--controllers: unknown controller {bad[0] if bad else ''!r} ({names})")
     if not args.max_memory > 0:
         raise ConfigError(f"--max-memory: must be > 0, got {args.max_memory:g}")
     check_run_size(scenario, len(ctrls), args.max_memory)
@@ -104,6 +114,9 @@ def run(args) -> int:
             r.to_csv(tmp / f"timeseries_{name}.csv")
         write_json(tmp / "metrics.json", metrics)
         (tmp / "scenario.toml").write_text(scenario_to_toml(scenario))
+        xml = next((r.extra["robot_xml"] for r in results.values() if "robot_xml" in r.extra), None)
+        if xml is not None:  # the MuJoCo model the physics plant ran
+            (tmp / "robot.xml").write_text(xml)
         figures = []
         if not args.no_figures:
             from wmr_adrc.plotting import save_figures
@@ -119,7 +132,8 @@ def run(args) -> int:
             figures = [*figures, *(tmp / f for f in files)]
         install(tmp, out)
     s = scenario
-    print(f"scenario {s.name}: {s.duration:g} s, dt {s.dt:g} s, sample_time {s.sample_time:g} s")
+    print(f"scenario {s.name}: {s.duration:g} s, dt {s.dt:g} s, sample_time {s.sample_time:g} s, "
+          f"plant {s.plant.kind}")
     print(results_table(metrics))
     if analysis:
         print(analysis)
@@ -127,6 +141,8 @@ def run(args) -> int:
         if m["status"] != "ok":
             print(f"{name}: diverged at t = {m['t_fail']:.3f} s", file=sys.stderr)
     print(
-        f"wrote {out}/metrics.json, timeseries_*.csv" + (", " + ", ".join(f.name for f in figures) if figures else "")
+        f"wrote {out}/metrics.json, timeseries_*.csv"
+        + (", robot.xml" if s.plant.kind == "mujoco" else "")
+        + (", " + ", ".join(f.name for f in figures) if figures else "")
     )
     return 0
