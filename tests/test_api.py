@@ -103,3 +103,18 @@ def test_metrics_from_trajectory_by_hand():
     assert d["status"] == "diverged" and d["t_fail"] == 1.5 and d["rmse"] is None
     with pytest.raises(ValueError, match=r"pose: must have shape \(2, 6\)"):
         w.metrics_from_trajectory(t, np.zeros((1, 6)), ref)
+
+
+def test_realtime_controller_reads_only_what_the_controller_knows():
+    s = _scenario(slip=w.Slip(mu_t=0.5), sensor=w.Sensor(noise_xy=0.1), initial=w.Initial(x=2.0))
+    cs = s.controller_settings
+    a, b = w.RealtimeController(s, "fbadrc"), w.RealtimeController(cs, "fbadrc")
+    plain = w.RealtimeController(_scenario(), "fbadrc")  # the same controller part, another world
+    for c in (a, b, plain):
+        c.reset((1.0, 0.0, math.pi / 2), 0.3)
+    for k in range(50):
+        pose = (1.0 + 0.001 * k, 0.01 * k, math.pi / 2 - 0.001 * k)
+        ca, cb, cp = (c.update(k * s.sample_time, pose) for c in (a, b, plain))
+        assert ca == cb == cp
+    with pytest.raises(w.ConfigError, match="settings: must be a wmr_adrc.ControllerSettings or Scenario"):
+        w.RealtimeController({"gains": {}}, "fbadrc")

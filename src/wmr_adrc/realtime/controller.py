@@ -99,6 +99,14 @@ from wmr_adrc.errors import (
 from wmr_adrc.flatness.transform import apply_decoupling_cs
 from wmr_adrc.jit import njit
 from wmr_adrc.observers.eso import observer_update
+from wmr_adrc.settings import ControllerSettings, Scenario
+from wmr_adrc.simulation.setup import (
+    InitialCondition,
+    check_start_speed,
+    controller_params,
+    controller_state,
+    observers,
+)
 
 BAD_INPUT_POLICIES = ("raise", "hold")
 
@@ -408,17 +416,17 @@ def rt_update(buf, table, t, mx, my, mth):
 
 
 # ----------------------------------------------------------------- Python object
-def reference_table(scenario) -> np.ndarray:
-    """Reference at every controller sample, shape (N, 8): x, y and derivatives to order 3."""
-    t = np.arange(scenario.n_samples) * scenario.sample_time
-    d = scenario.reference.derivatives(t, 3)  # (4, 2, N)
+def reference_table(settings, horizon: float) -> np.ndarray:
+    """Reference at every controller sample of ``[0, horizon]``, shape (N, 8): x, y and derivatives to order 3."""
+    t = np.arange(int(round(horizon / settings.sample_time)) + 1) * settings.sample_time
+    d = settings.reference.derivatives(t, 3)  # (4, 2, N)
     return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 8))
 
 
-def _with_observer(scenario, form, half_gain):
-    """The scenario with ``observer.form`` / ``observer.half_gain`` overridden (validated again)."""
+def _with_observer(settings, form, half_gain):
+    """The settings with ``observer.form`` / ``observer.half_gain`` overridden (validated again)."""
     changes = {k: v for k, v in (("form", form), ("half_gain", half_gain)) if v is not None}
-    return scenario.replace(observer=dataclasses.replace(scenario.observer, **changes))
+    return dataclasses.replace(settings, observer=dataclasses.replace(settings.observer, **changes))
 
 
 _FAST = frozenset((float, int, np.float64))
@@ -481,9 +489,13 @@ class RealtimeController:
 
     Parameters
     ----------
-    scenario : Scenario
-        Gains, sample time, observer, actuator limits, robot geometry and reference:
-        the same configuration the simulator runs.
+    settings : ControllerSettings or Scenario
+        What the controller knows: robot geometry, sample time, gains, observer,
+        actuator limits and reference (:class:`~wmr_adrc.ControllerSettings`). Of a
+        :class:`~wmr_adrc.Scenario` only that part is read
+        (``scenario.controller_settings``), and its duration as the reference's
+        horizon: the simulated world (slip, disturbances, sensor, initial pose) is the
+        real robot's business here.
     controller : {"fbadrc", "fsmc", "fbtc"}
     form : {"current", "predictive", "euler"}, optional
         Overrides ``observer.form`` (Euler is refused where observer_bandwidth *
@@ -510,26 +522,32 @@ class RealtimeController:
 
     Notes
     -----
-    ``update`` must be called once per ``scenario.sample_time``: the ESO and the speed
+    ``update`` must be called once per ``settings.sample_time``: the ESO and the speed
     integrator are discretised for that period. ``t`` is simulated or robot time (never
     read from a wall clock here); it selects the reference and must increase.
 
     Examples
     --------
-    >>> from wmr_adrc.scenario import load_scenario
-    >>> ctl = RealtimeController(load_scenario("paper"), "fbadrc")
+    >>> import wmr_adrc as w
+    >>> ctl = RealtimeController(w.load_scenario("paper").controller_settings, "fbadrc")
     >>> ctl.reset((1.0, 1.0, 0.785), 0.6)
     >>> cmd = ctl.update(0.0, (1.0, 1.0, 0.785))
     >>> bool(abs(cmd.v - 0.6) < 1e-12)
     True
     """
 
-    def __init__(self, scenario, controller: str = "fbadrc", *, form: str | None = None,
+    def __init__(self, settings, controller: str = "fbadrc", *, form: str | None = None,
                  half_gain: bool | None = None, on_bad_input: str = "raise", hold_timeout: float = HOLD_TIMEOUT,
                  max_gap: float = MAX_GAP, rate_tolerance: float = RATE_TOLERANCE, gate: float | None = None,
                  stop_wheel_accel: float | None = None):  # fmt: skip
-        from wmr_adrc.simulation.setup import controller_params, observers
-
+        if isinstance(settings, Scenario):  # only what the controller knows, and the horizon
+            horizon = settings.duration
+            settings = settings.controller_settings
+        elif isinstance(settings, ControllerSettings):
+            horizon = settings.reference.duration
+        else:
+            raise ConfigError(f"settings: must be a wmr_adrc.ControllerSettings or Scenario, got {type(settings).__name__}")
+        scenario = settings
         if on_bad_input not in BAD_INPUT_POLICIES:
             raise ConfigError(f"on_bad_input: must be one of {', '.join(BAD_INPUT_POLICIES)}, got {on_bad_input!r}")
         hold_timeout = _option("hold_timeout", hold_timeout, allow_zero=True)
@@ -541,7 +559,7 @@ class RealtimeController:
             raise ConfigError(f"max_gap: must be >= 2 sample times ({2.0 * scenario.sample_time:g} s), got {max_gap!r}")
         if form is not None or half_gain is not None:
             scenario = _with_observer(scenario, form, half_gain)
-        self.scenario = scenario
+        self.settings = scenario
         self.controller = controller
         self.on_bad_input = on_bad_input
         self.sample_time = scenario.sample_time
@@ -569,7 +587,7 @@ class RealtimeController:
             buf[off : off + a.size] = a
             self._view[name] = buf[off : off + a.size]
             off += a.size
-        self._table = reference_table(scenario)
+        self._table = reference_table(scenario, max(horizon, scenario.reference.duration))
         self.degraded = False
 
     # ------------------------------------------------------------- lifecycle
@@ -584,7 +602,6 @@ class RealtimeController:
         both wheel speeds ``(v0 +- b w0) / r`` within ``max_wheel_speed`` after rounding.
         Clears :attr:`degraded`.
         """
-        from wmr_adrc.simulation.setup import check_start_speed
 
         try:
             x, y, th = _pose(pose)
@@ -593,9 +610,9 @@ class RealtimeController:
             raise MeasurementShapeError(f"reset: pose must be three real numbers (x, y, theta): {exc}") from None
         if not all(math.isfinite(a) and abs(a) < MEASUREMENT_LIMIT for a in (x, y, th, v0, w0)):
             raise NonFiniteMeasurementError("reset: pose, v0 and w0 must be finite and |value| < 1e6")
-        check_start_speed(self.scenario, v0, "reset: v0")
-        a = self.scenario.actuator
-        r, b = self.scenario.robot.wheel_radius, self.scenario.robot.half_track
+        check_start_speed(self.settings, v0, "reset: v0")
+        a = self.settings.actuator
+        r, b = self.settings.robot.wheel_radius, self.settings.robot.half_track
         if a.max_w is not None and abs(w0) > a.max_w:
             raise ConfigError(f"reset: w0: |w0| = {abs(w0):g} rad/s exceeds actuator.max_w = {a.max_w:g}")
         if a.max_wheel_speed is not None:
@@ -623,7 +640,6 @@ class RealtimeController:
 
     def _init_state(self, x, y, th, v) -> None:
         """ESO at the measured pose and speed v (bumpless); clock, hold and gate state cleared."""
-        from wmr_adrc.simulation.setup import InitialCondition, controller_state
 
         V = self._view
         V["cs"][:] = controller_state(InitialCondition(x, y, th, v), self.obs)

@@ -1,0 +1,37 @@
+"""Every controller x observer kind x form passes the contract checker (Gymnasium's env_checker habit)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from _scenarios import paper
+from wmr_adrc.realtime import ContractError, RealtimeController, check_controller
+
+OBSERVERS = [("leso", "current"), ("leso", "predictive"), ("leso", "euler"), ("gpi", "current"),
+             ("gpi", "predictive"), ("gpi", "euler"), ("resonant", "current"), ("resonant", "predictive")]  # fmt: skip
+LIMITS = [{}, {"max_wheel_speed": 12.0, "max_wheel_accel": 60.0, "max_v": 1.0, "max_w": 4.0}]
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=["unlimited", "limited"])
+@pytest.mark.parametrize(("kind", "form"), OBSERVERS)
+@pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
+def test_contract(controller, kind, form, limits):
+    obs = {"kind": kind, "form": form} | ({"frequency": 4.0} if kind == "resonant" else {})
+    check_controller(paper(duration=1.0, metrics={"after": 0.5}, observer=obs, actuator=limits), controller, samples=300)
+
+
+def test_checker_catches_a_broken_controller(monkeypatch):
+    # the checker must be able to fail: a controller whose command drifts from the law is caught
+    s = paper(duration=1.0, metrics={"after": 0.5})
+    real = RealtimeController.update
+
+    def drifting(self, t, pose):
+        c = real(self, t, pose)
+        return c._replace(w=c.w * (1 + 1e-9)) if t > 0.1 else c
+
+    monkeypatch.setattr(RealtimeController, "update", drifting)
+    with pytest.raises(ContractError, match=r"^reproduces simulate\(\): sample 10[01]"):
+        check_controller(s, "fbadrc")
+    assert dataclasses.is_dataclass(s)
