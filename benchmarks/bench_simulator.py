@@ -97,8 +97,8 @@ def main():
 
     s = load_scenario(args.scenario)
     ra = run_arrays(s, "fbadrc")
-    rec = np.zeros((s.n_samples, K.REC_SIZE))
-    m = np.zeros(K.M_SIZE)
+    rec = np.zeros((s.n_samples, len(K.REC)))
+    m = np.zeros(len(K.M))
     K.run_closed_loop(*ra.kernel_args(rec, m))  # warm-up
     ts = []
     for _ in range(args.repeat):

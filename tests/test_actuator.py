@@ -7,17 +7,7 @@ import pytest
 
 from _scenarios import catchup, paper, rest_to_rest
 from wmr_adrc.analysis import metrics_from_series
-from wmr_adrc.controllers.laws import (
-    CP_B,
-    CP_MAX_V,
-    CP_MAX_W,
-    CP_MAX_WACC,
-    CP_MAX_WHEEL,
-    CP_R,
-    CP_SIZE,
-    CP_T,
-    actuator_stage,
-)
+from wmr_adrc.controllers.laws import CP, actuator_stage
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.simulation import simulate
 
@@ -25,9 +15,9 @@ R, B = 0.1, 0.15
 
 
 def _cp(W=math.inf, A=math.inf, V=math.inf, Wb=math.inf, T=0.01):
-    cp = np.zeros(CP_SIZE)
-    cp[CP_R], cp[CP_B], cp[CP_T] = R, B, T
-    cp[CP_MAX_WHEEL], cp[CP_MAX_WACC], cp[CP_MAX_V], cp[CP_MAX_W] = W, A, V, Wb
+    cp = np.zeros(len(CP))
+    cp[CP.r], cp[CP.b], cp[CP.T] = R, B, T
+    cp[CP.max_wheel], cp[CP.max_wacc], cp[CP.max_v], cp[CP.max_w] = W, A, V, Wb
     return cp
 
 

@@ -77,10 +77,10 @@ def test_disturbance_table_matches_numpy(short):
     assert tab.shape == (3, N, K.dt_width(n_sub))
     t = np.arange(N) * T
     for r, (f, p) in enumerate([(4.0, 0.0), (9.0, 1.0), (3.0, 0.3)]):
-        np.testing.assert_allclose(tab[r, :, K.DT_SIN0], np.sin(f * t + p), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(tab[r, :, K.DT_COS0], np.cos(f * t + p), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(tab[r, :, K.DT.sin0], np.sin(f * t + p), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(tab[r, :, K.DT.cos0], np.cos(f * t + p), rtol=0, atol=1e-15)
         for j in range(n_sub):
-            mid, end = K.DT_STAGE + 2 * j, K.DT_STAGE + 2 * j + 1
+            mid, end = K.dt_stage(j), K.dt_stage(j) + 1
             np.testing.assert_allclose(tab[r, :, mid], np.sin(f * (t + (j + 0.5) * dt) + p), rtol=0, atol=1e-14)
             np.testing.assert_allclose(tab[r, :, end], np.sin(f * (t + (j + 1) * dt) + p), rtol=0, atol=1e-14)
 

@@ -53,20 +53,20 @@ STATUSES = ("ok", "diverged", "invalid")
 
 # ------------------------------------------------------------------ compiled driver
 @njit(cache=True, nogil=True)
-def run_many(SP, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI, OGNU,
-             OGY, OTAU, obs_id, M):  # fmt: skip
-    """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[M_SIZE]).
+def run_many(SP, SI, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI,
+             OGNU, OGY, OTAU, obs_id, M):  # fmt: skip
+    """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[len(kernel.M)]).
 
-    Per run i: ``SP[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
+    Per run i: ``SP[i]``, ``SI[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
     ``SIGY[i]``; the shared arrays by index: reference ``REF[ref_id[i]]``, disturbance
     table ``DTAB[dtab_id[i]]``, sensor noise ``NOISE[noise_id[i], :noise_rows[i]]``
     (0 rows: noise-free), observer ``O*[obs_id[i]]``. Each run is one call of
     :func:`~wmr_adrc.simulation.kernel.run_closed_loop`, metrics only.
     """
-    rec = np.zeros((0, K.REC_SIZE))
+    rec = np.zeros((0, len(K.REC)))
     for i in range(SP.shape[0]):
         o = obs_id[i]
-        K.run_closed_loop(SP[i], CP[i], CS[i].copy(), REF[ref_id[i]], SIGX[i], SIGY[i], DTAB[dtab_id[i]],
+        K.run_closed_loop(SP[i], SI[i], CP[i], CS[i].copy(), REF[ref_id[i]], SIGX[i], SIGY[i], DTAB[dtab_id[i]],
                           NOISE[noise_id[i], : noise_rows[i]], OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o],
                           rec, M[i])  # fmt: skip
 
@@ -82,7 +82,7 @@ def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
 
 def _run_packed(runs: list) -> np.ndarray:
     """``runs`` = list of (Variant, controller index): run them all, return M (n, M_SIZE)."""
-    M = np.zeros((len(runs), K.M_SIZE))
+    M = np.zeros((len(runs), len(K.M)))
     orders = sorted({var.obs.order for var, _ in runs})
     for n in orders:  # one compiled batch per observer order (the arrays stack by shape)
         idx = [i for i, (var, _) in enumerate(runs) if var.obs.order == n]
@@ -104,6 +104,7 @@ def _run_same_order(runs: list) -> np.ndarray:
     ni = {k: i for i, k in enumerate(nk)}
     n = len(runs)
     SP = np.ascontiguousarray([v.sp for v, _ in runs])
+    SI = np.ascontiguousarray([v.si for v, _ in runs], dtype=np.int64)
     CP = np.ascontiguousarray([v.cps[c] for v, c in runs])
     CS = _stack([v.cs for v, _ in runs])
     SIGX = _stack([v.sigx for v, _ in runs])
@@ -119,20 +120,20 @@ def _run_same_order(runs: list) -> np.ndarray:
     NOISE = _stack([noises[k] if noises[k].shape[0] else np.zeros((1, 3)) for k in nk])
     noise_id = np.array([ni[v.noise_key] for v, _ in runs], dtype=np.int64)
     noise_rows = np.array([v.noise.shape[0] for v, _ in runs], dtype=np.int64)
-    M = np.zeros((n, K.M_SIZE))
-    run_many(SP, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI, OGNU, OGY,
-             OTAU, obs_id, M)  # fmt: skip
+    M = np.zeros((n, len(K.M)))
+    run_many(SP, SI, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI, OGNU,
+             OGY, OTAU, obs_id, M)  # fmt: skip
     return M
 
 
 def _record_run(var, c: int, decimate: int) -> dict:
     """Re-run one run with the record array (same kernel) and keep every ``decimate``-th sample."""
-    N = int(var.sp[K.SP_NSAMPLES])
-    rec = np.zeros((N, K.REC_SIZE))
-    m = np.zeros(K.M_SIZE)
-    K.run_closed_loop(var.sp, var.cps[c], var.cs.copy(), var.ref, var.sigx, var.sigy, var.dtab, var.noise,
+    N = int(var.si[K.SI.n_samples])
+    rec = np.zeros((N, len(K.REC)))
+    m = np.zeros(len(K.M))
+    K.run_closed_loop(var.sp, var.si, var.cps[c], var.cs.copy(), var.ref, var.sigx, var.sigy, var.dtab, var.noise,
                       *var.obs.as_tuple(), rec, m)  # fmt: skip
-    n = int(m[K.M_NDONE])
+    n = int(m[K.M.ndone])
     return {col: rec[:n:decimate, i].copy() for i, col in enumerate(K.REC_COLUMNS)}
 
 

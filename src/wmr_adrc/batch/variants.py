@@ -92,6 +92,7 @@ class Variant:
     """The kernel arrays of one variant (all controllers share everything but ``cp``)."""
 
     sp: np.ndarray
+    si: np.ndarray
     cs: np.ndarray
     cps: list
     ref_key: object
@@ -157,8 +158,10 @@ class VariantBuilder:
         noisy = sn.noise_xy != 0.0 or sn.noise_theta_deg != 0.0
         noise_key = (sn.noise_xy, sn.noise_theta_deg, sn.seed, scn.n_samples) if noisy else 0
         noise = self._noise.get_or(noise_key, lambda: sensor_noise(scn))
+        sp, si = sim_params(scn, ic)
         return Variant(
-            sp=sim_params(scn, ic),
+            sp=sp,
+            si=si,
             cs=controller_state(ic, obs),
             cps=[controller_params(scn, c) for c in self.controllers],
             ref_key=ref_key,

@@ -17,39 +17,56 @@ import numpy as np
 from numba import njit
 
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
+from wmr_adrc.layout import layout
 from wmr_adrc.observers.eso import observer_estimate, observer_update
 
-#: Controller kinds (the ``controllers`` list of a scenario).
-CONTROLLER_KINDS = {"fbtc": 0, "fsmc": 1, "fbadrc": 2}
+#: Controller kinds (the ``controllers`` list of a scenario) and their codes ``cp[CP.kind]``.
+KIND = layout("KIND", "fbtc fsmc fbadrc")
+CONTROLLER_KINDS = dict(zip(KIND._fields, KIND))
 
-# indices into the controller parameter vector cp
-CP_KIND = 0
-CP_LAM1 = 1  # lambda_1 = gamma_c^2             (22)
-CP_LAM2 = 2  # lambda_2 = 2 xi gamma_c          (22)
-CP_BETA = 3  # FSMC surface slope beta          (57)-(58)
-CP_K = 4  # FSMC switching gain k               (59)
-CP_BOUNDARY = 5  # gamma_s of sigma/(|sigma|+gamma_s); 0 = sign()
-CP_VMIN = 6  # floor on |v| in B_r^-1
-CP_SING = 7  # singularity mode (0 floor, 1 damped)
-CP_T = 8  # sample time [s]
-# actuator stage (see actuator_stage); inf = unlimited
-CP_MAX_WHEEL = 9  # |omega_r|, |omega_l| <= max_wheel_speed [rad/s]
-CP_MAX_WACC = 10  # wheel-speed change per sample <= max_wheel_accel * T [rad/s^2]
-CP_MAX_V = 11  # |v| <= max_v [m/s]
-CP_MAX_W = 12  # |w| <= max_w [rad/s]
-CP_R = 13  # wheel radius r [m]
-CP_B = 14  # half track b [m]
-CP_ESO_REQ = 15  # 1: feed the ESO B_r u_requested (no anti-windup; for comparison only)
-CP_SIZE = 16
+#: Controller parameter vector ``cp`` (float64[len(CP)]). ``kind``, ``singularity`` and
+#: ``eso_req`` are small integer codes: they ride in the float vector (exact) so that the
+#: real-time controller keeps one flat float buffer.
+CP = layout("CP", """
+    kind          # CONTROLLER_KINDS code
+    lam1 lam2     # lambda_1 = gamma_c^2, lambda_2 = 2 xi gamma_c  (22)
+    beta k        # FSMC surface slope beta (57)-(58) and switching gain k (59)
+    boundary      # gamma_s of sigma / (|sigma| + gamma_s); 0 = sign()
+    v_min         # floor on |v| in B_r^-1
+    singularity   # SINGULARITY_MODES code (0 floor, 1 damped)
+    T             # sample time [s]
+    max_wheel     # actuator stage (see actuator_stage), inf = unlimited: |omega_r|, |omega_l| <= W [rad/s]
+    max_wacc      # wheel-speed change between consecutive commands <= A T [rad/s^2]
+    max_v max_w   # |v| <= max_v [m/s], |w| <= max_w [rad/s]
+    r b           # wheel radius, half track [m]
+    eso_req       # 1: feed the ESO B_r u_requested (no anti-windup; for comparison only)
+""")
+CP_SIZE = len(CP)
 
-# layout of the per-sample output vector of controller_step
-OUT_U1, OUT_U2, OUT_NU1, OUT_NU2, OUT_V, OUT_VNEXT = 0, 1, 2, 3, 4, 5
-OUT_ZX = 6  # 3 values: position, velocity, tau estimates of x
-OUT_ZY = 9  # 3 values for y
-OUT_SAT = 12  # 1.0 when the actuator stage changed the requested (u1, u2), else 0.0
-OUT_U1_REQ = 13  # (u1, u2) requested by the law, before the actuator stage
-OUT_U2_REQ = 14
-OUT_SIZE = 15
+#: Per-sample output vector ``out`` of :func:`controller_step` (float64[len(OUT)]).
+OUT = layout("OUT", """
+    u1 u2                           # applied (u1, u2) = (v', w)
+    nu1 nu2                         # the flat accelerations B_r u applied (14)
+    v v_next                        # v over this sample and at the next one (13)
+    zx_pos zx_vel tau_hat_x         # ESO estimates of the x channel
+    zy_pos zy_vel tau_hat_y         # and of y
+    saturated                       # 1.0 when the actuator stage changed the request
+    u1_req u2_req                   # (u1, u2) requested by the law
+""")
+OUT_SIZE = len(OUT)
+
+#: One reference row ``ref`` (float64[len(REF)]): flat outputs and derivatives at a sample.
+REF = layout("REF", "x y xd yd xdd ydd")
+
+#: Controller state ``cs`` = ``[v, z_x (n), z_y (n)]``: v of the dynamic extension (13),
+#: then the n observer states of each channel from index ``len(CS)`` (x) and ``len(CS) + n`` (y).
+CS = layout("CS", "v")
+
+# Names kept for modules outside this package's kernel scope (realtime/controller.py),
+# derived from the one declaration above.
+CP_B, CP_R, CP_T = CP.b, CP.r, CP.T
+OUT_U1, OUT_U2, OUT_V, OUT_VNEXT, OUT_SAT = OUT.u1, OUT.u2, OUT.v, OUT.v_next, OUT.saturated
+OUT_ZX, OUT_ZY = OUT.zx_pos, OUT.zy_pos  # first of 3 (position, velocity, tau) each
 
 #: relative margin by which the actuator stage stays inside its limits, so that
 #: rounding never puts a command a few ulp beyond a limit
@@ -112,12 +129,12 @@ def actuator_stage(cp, v, w_prev, u1, u2):
     holds. Limits are ``inf`` when absent, and then every clamp returns its input
     unchanged, bit for bit. Returns ``(u1, u2, v_next)`` applied.
     """
-    b = cp[CP_B]
-    T = cp[CP_T]
-    if min(min(cp[CP_MAX_WHEEL], cp[CP_MAX_WACC]), min(cp[CP_MAX_V], cp[CP_MAX_W])) == np.inf:
+    b = cp[CP.b]
+    T = cp[CP.T]
+    if min(min(cp[CP.max_wheel], cp[CP.max_wacc]), min(cp[CP.max_v], cp[CP.max_w])) == np.inf:
         return u1, u2, v + T * u1  # unlimited: skip the arithmetic (same result, bit for bit)
-    rW = cp[CP_R] * cp[CP_MAX_WHEEL]
-    rAT = cp[CP_R] * cp[CP_MAX_WACC] * T * LIMIT_MARGIN
+    rW = cp[CP.r] * cp[CP.max_wheel]
+    rAT = cp[CP.r] * cp[CP.max_wacc] * T * LIMIT_MARGIN
     dw = u2 - w_prev
     need = T * abs(u1) + b * abs(dw)
     a = u1
@@ -126,105 +143,107 @@ def actuator_stage(cp, v, w_prev, u1, u2):
         sc = rAT / need
         a = u1 * sc
         w = w_prev + dw * sc
-    m_w = min(max((rW - abs(v)) / b * LIMIT_MARGIN, 0.0), cp[CP_MAX_W] * LIMIT_MARGIN)
+    m_w = min(max((rW - abs(v)) / b * LIMIT_MARGIN, 0.0), cp[CP.max_w] * LIMIT_MARGIN)
     w = min(max(w, -m_w), m_w)  # 2.
-    v_max = max(min(cp[CP_MAX_V], rW - b * abs(w)) * LIMIT_MARGIN, 0.0)
+    v_max = max(min(cp[CP.max_v], rW - b * abs(w)) * LIMIT_MARGIN, 0.0)
     a = min(max(a, (-v_max - v) / T), (v_max - v) / T)  # 3.
     v_next = min(max(v + T * a, -v_max), v_max)  # (13) v' = u1 over the sample (u1 held)
     return a, w, v_next
 
 
 @njit(cache=True, inline="always")
-def controller_step(cp, cs, mx, my, mth, ref, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work, out):
+def controller_step(cp, cs, mx, my, mth, ref, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
+                    out):  # fmt: skip
     """One controller sample: measurement -> (u1, u2), state update. Returns nothing.
 
     :func:`controller_step_cs` with the measured heading's cos and sin computed here.
     """
-    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy,
+    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy,
                        obs_tau, zh, work, out)  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def controller_step_cs(cp, cs, mx, my, c, s, ref, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work, out):
+def controller_step_cs(cp, cs, mx, my, c, s, ref, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
+                       out):  # fmt: skip
     """One controller sample from the measured position and ``c, s`` = cos, sin of the measured heading.
 
     Parameters
     ----------
-    cp : float64[CP_SIZE]   controller parameters (see module constants)
-    cs : float64[1 + 2n]    controller state ``[v, z_x, z_y]``, updated in place
+    cp : float64[len(CP)]   controller parameters (layout CP)
+    cs : float64[1 + 2n]    controller state ``[v, z_x, z_y]`` (layout CS), updated in place
     mx, my : float          measured position [m]
     c, s : float            cos and sin of the measured heading
-    ref : float64[6]        ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` at this sample
+    ref : float64[6]        ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` at this sample (layout REF)
+    w_prev : float          the turn rate w of the previous command (the actuator stage's
+                            rate limit starts from it): before the first sample w0, the
+                            turn rate already applied (0 from rest; bumpless start)
     obs_* : observer recursion matrices stacked per axis, shapes (2, n, n) / (2, n)
     zh, work : float64[n]   scratch
-    out : float64[OUT_SIZE] ``u1, u2, nu1, nu2`` (nu actually applied, B_r u), ``v`` used
+    out : float64[len(OUT)] ``u1, u2, nu1, nu2`` (nu actually applied, B_r u), ``v`` used
                             over this sample, ``v`` at the next sample, and the ESO
                             estimates (position, velocity, tau) per axis (for FBTC and
                             FSMC the ESO runs as a monitor, outside the loop), the
                             saturation flag and the requested (u1, u2).
-                            On entry ``out[OUT_U2]`` must hold the previous sample's
-                            applied w (the actuator stage's rate limit starts from it):
-                            before the first sample set it to w0, the turn rate already
-                            applied (0 from rest; bumpless start).
 
     The command (u1, u2) passes the one :func:`actuator_stage`; the dynamic-extension
     integrator and the ESO see the limited command (anti-windup), unless
-    ``cp[CP_ESO_REQ]`` asks to feed the ESO the requested one (comparison only).
+    ``cp[CP.eso_req]`` asks to feed the ESO the requested one (comparison only).
     """
-    kind = int(cp[CP_KIND])
-    lam1 = cp[CP_LAM1]
-    lam2 = cp[CP_LAM2]
-    v = cs[0]
+    kind = int(cp[CP.kind])
+    lam1 = cp[CP.lam1]
+    lam2 = cp[CP.lam2]
+    v = cs[CS.v]
     n = obs_P.shape[1]
     # The ESO (37)-(38) runs for every controller: FBADRC feeds back its estimates, for
     # FBTC and FSMC it is a passive monitor of the lumped disturbance. Running it
     # unconditionally also keeps this compiled hot path free of array-handling branches.
-    observer_estimate(obs_P, obs_q, 0, cs, 1, mx, zh)
+    z0 = len(CS)
+    observer_estimate(obs_P, obs_q, 0, cs, z0, mx, zh)
     px, vx, tx = zh[0], zh[1], _dot(obs_tau, 0, zh)
-    observer_estimate(obs_P, obs_q, 1, cs, 1 + n, my, zh)
+    observer_estimate(obs_P, obs_q, 1, cs, z0 + n, my, zh)
     py, vy, ty = zh[0], zh[1], _dot(obs_tau, 1, zh)
-    if kind == 2:
+    if kind == KIND.fbadrc:
         # FBADRC (45)-(47): only the measured position enters the feedback, through the ESO
-        nu1 = fbadrc_virtual(ref[0] - px, ref[2] - vx, ref[4], lam1, lam2, tx)  # (45)
-        nu2 = fbadrc_virtual(ref[1] - py, ref[3] - vy, ref[5], lam1, lam2, ty)  # (46)
+        nu1 = fbadrc_virtual(ref[REF.x] - px, ref[REF.xd] - vx, ref[REF.xdd], lam1, lam2, tx)  # (45)
+        nu2 = fbadrc_virtual(ref[REF.y] - py, ref[REF.yd] - vy, ref[REF.ydd], lam1, lam2, ty)  # (46)
     else:
         # FBTC and FSMC have no observer in the loop: nominal-model velocities from the
         # controller's own v and the measured heading (NOTES.md): x' = v cos, y' = v sin
-        ex = ref[0] - mx
-        ey = ref[1] - my
-        exd = ref[2] - v * c
-        eyd = ref[3] - v * s
-        if kind == 0:
-            nu1 = fbtc_virtual(ex, exd, ref[4], lam1, lam2)  # (23)
-            nu2 = fbtc_virtual(ey, eyd, ref[5], lam1, lam2)
+        ex = ref[REF.x] - mx
+        ey = ref[REF.y] - my
+        exd = ref[REF.xd] - v * c
+        eyd = ref[REF.yd] - v * s
+        if kind == KIND.fbtc:
+            nu1 = fbtc_virtual(ex, exd, ref[REF.xdd], lam1, lam2)  # (23)
+            nu2 = fbtc_virtual(ey, eyd, ref[REF.ydd], lam1, lam2)
         else:
-            nu1 = fsmc_virtual(ex, exd, ref[4], cp[CP_BETA], cp[CP_K], cp[CP_BOUNDARY])  # (59)
-            nu2 = fsmc_virtual(ey, eyd, ref[5], cp[CP_BETA], cp[CP_K], cp[CP_BOUNDARY])
+            nu1 = fsmc_virtual(ex, exd, ref[REF.xdd], cp[CP.beta], cp[CP.k], cp[CP.boundary])  # (59)
+            nu2 = fsmc_virtual(ey, eyd, ref[REF.ydd], cp[CP.beta], cp[CP.k], cp[CP.boundary])
     # (16)/(23)/(47)/(59): u = B_r^-1 nu, regularised near v = 0
-    u1r, u2r = decouple_cs(c, s, v, nu1, nu2, cp[CP_VMIN], int(cp[CP_SING]))
+    u1r, u2r = decouple_cs(c, s, v, nu1, nu2, cp[CP.v_min], int(cp[CP.singularity]))
     # the one actuator stage: wheel-speed, wheel-acceleration, v and w limits
-    u1, u2, v_next = actuator_stage(cp, v, out[OUT_U2], u1r, u2r)
+    u1, u2, v_next = actuator_stage(cp, v, w_prev, u1r, u2r)
     # the flat accelerations the applied input really commands in the nominal model (14);
     # equal to nu wherever |v| >= v_min and no limit is active. The ESO is fed these,
     # not the request, so it does not wind up.
     a1, a2 = apply_decoupling_cs(c, s, v, u1, u2)
-    if cp[CP_ESO_REQ] != 0.0:
+    if cp[CP.eso_req] != 0.0:
         a1, a2 = apply_decoupling_cs(c, s, v, u1r, u2r)
-    observer_update(obs_Phi, obs_gnu, obs_gy, 0, cs, 1, a1, mx, work)
-    observer_update(obs_Phi, obs_gnu, obs_gy, 1, cs, 1 + n, a2, my, work)
-    out[OUT_ZX] = px
-    out[OUT_ZX + 1] = vx
-    out[OUT_ZX + 2] = tx
-    out[OUT_ZY] = py
-    out[OUT_ZY + 1] = vy
-    out[OUT_ZY + 2] = ty
-    cs[0] = v_next  # (13) v' = u1, integrated over the sample (u1 held)
-    out[OUT_U1] = u1
-    out[OUT_U2] = u2
-    out[OUT_NU1] = a1
-    out[OUT_NU2] = a2
-    out[OUT_V] = v
-    out[OUT_VNEXT] = v_next
-    out[OUT_SAT] = 1.0 if (u1 != u1r or u2 != u2r) else 0.0
-    out[OUT_U1_REQ] = u1r
-    out[OUT_U2_REQ] = u2r
+    observer_update(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work)
+    observer_update(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work)
+    out[OUT.zx_pos] = px
+    out[OUT.zx_vel] = vx
+    out[OUT.tau_hat_x] = tx
+    out[OUT.zy_pos] = py
+    out[OUT.zy_vel] = vy
+    out[OUT.tau_hat_y] = ty
+    cs[CS.v] = v_next  # (13) v' = u1, integrated over the sample (u1 held)
+    out[OUT.u1] = u1
+    out[OUT.u2] = u2
+    out[OUT.nu1] = a1
+    out[OUT.nu2] = a2
+    out[OUT.v] = v
+    out[OUT.v_next] = v_next
+    out[OUT.saturated] = 1.0 if (u1 != u1r or u2 != u2r) else 0.0
+    out[OUT.u1_req] = u1r
+    out[OUT.u2_req] = u2r

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def body_to_wheels(v, w, r, b):
     """Wheel speeds ``(w_r, w_l)`` [rad/s] from body velocities, inverse of (2)-(3)."""
     return (v + b * w) / r, (v - b * w) / r

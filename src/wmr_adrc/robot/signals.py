@@ -4,7 +4,9 @@ A signal is ``offset + slope * t + sum_k amplitude_k * sin(frequency_k * t + pha
 The wind (60) is ``Signal(offset=1.5, sinusoids=[(2.5, 4.0, 0.0)])``.
 
 Compiled code sees a signal as a packed float64 array
-``[offset, slope, n, a_1, f_1, p_1, ..., a_n, f_n, p_n]``.
+``[offset, slope, n, a_1, f_1, p_1, ..., a_n, f_n, p_n]``: the header :data:`SIG`, then n
+sinusoids of layout :data:`SIN` (sinusoid k's field f at ``len(SIG) + len(SIN) k + f``;
+the count n is an integer, exact in the float vector).
 """
 
 from __future__ import annotations
@@ -15,27 +17,37 @@ import numpy as np
 from numba import njit
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.layout import layout
+
+#: Header of a packed signal, then ``count`` sinusoids of layout SIN.
+SIG = layout("SIG", "offset slope count")
+SIN = layout("SIN", "amplitude frequency phase")
+
+
+@njit(cache=True, inline="always")
+def sinusoid(sig, k):
+    """``(amplitude, frequency, phase)`` of sinusoid k of a packed signal."""
+    j = len(SIG) + len(SIN) * k
+    return sig[j + SIN.amplitude], sig[j + SIN.frequency], sig[j + SIN.phase]
 
 
 @njit(cache=True, inline="always")
 def signal_value(sig, t):
     """Value of a packed signal at time t."""
-    out = sig[0] + sig[1] * t
-    n = int(sig[2])
-    for k in range(n):
-        j = 3 + 3 * k
-        out += sig[j] * np.sin(sig[j + 1] * t + sig[j + 2])
+    out = sig[SIG.offset] + sig[SIG.slope] * t
+    for k in range(int(sig[SIG.count])):
+        a, f, p = sinusoid(sig, k)
+        out += a * np.sin(f * t + p)
     return out
 
 
 @njit(cache=True, inline="always")
 def signal_rate(sig, t):
     """Time derivative of a packed signal at time t."""
-    out = sig[1]
-    n = int(sig[2])
-    for k in range(n):
-        j = 3 + 3 * k
-        out += sig[j] * sig[j + 1] * np.cos(sig[j + 1] * t + sig[j + 2])
+    out = sig[SIG.slope]
+    for k in range(int(sig[SIG.count])):
+        a, f, p = sinusoid(sig, k)
+        out += a * f * np.cos(f * t + p)
     return out
 
 
@@ -66,10 +78,14 @@ class Signal:
 
     def pack(self) -> np.ndarray:
         """Packed float64 array for the compiled kernels."""
-        out = [float(self.offset), float(self.slope), float(len(self.sinusoids))]
-        for s in self.sinusoids:
-            out.extend(s)
-        return np.asarray(out, dtype=np.float64)
+        out = np.zeros(len(SIG) + len(SIN) * len(self.sinusoids))
+        out[SIG.offset] = self.offset
+        out[SIG.slope] = self.slope
+        out[SIG.count] = len(self.sinusoids)
+        for k, (a, f, p) in enumerate(self.sinusoids):
+            j = len(SIG) + len(SIN) * k
+            out[j + SIN.amplitude], out[j + SIN.frequency], out[j + SIN.phase] = a, f, p
+        return out
 
     def __call__(self, t):
         """Value at times t (scalar or array)."""

@@ -6,12 +6,13 @@ runs :func:`wmr_adrc.controllers.laws.controller_step` every ``n_sub`` steps
 metrics as it goes (streaming, so the batch engine needs no time series) and, when the
 record array has rows, writes one row per sample.
 
-Simulation parameter vector ``sp`` (indices below). The plant state is
+Simulation parameters: floats ``sp`` (layout :data:`SP`) and integers ``si`` (layout
+:data:`SI`). The plant state is
 ``[x, y, theta, v]``: v is the dynamic-extension state (13), ``v' = u1``; the
 controller keeps its own copy, which agrees with the plant's at every sample.
 
 Measurement path (``[sensor]``): the controller sees the pose sampled every
-``SP_MDIV`` controller samples (held in between), ``SP_DELAY`` samples late, plus the
+``si[SI.mdiv]`` controller samples (held in between), ``si[SI.delay]`` samples late, plus the
 pre-drawn Gaussian noise ``noise[k]`` of the sample k it was taken at. Defaults (0
 delay, every sample, no noise) give the true pose.
 
@@ -26,72 +27,59 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wmr_adrc.controllers.laws import (
-    CP_T,
-    OUT_NU1,
-    OUT_NU2,
-    OUT_SAT,
-    OUT_SIZE,
-    OUT_U1,
-    OUT_U2,
-    OUT_ZX,
-    OUT_ZY,
-    controller_step_cs,
-)
-from wmr_adrc.robot.kinematics import flat_acceleration_cs
-from wmr_adrc.robot.signals import signal_value
+from wmr_adrc.controllers.laws import CP, OUT, REF, controller_step_cs
+from wmr_adrc.layout import layout
+from wmr_adrc.robot.kinematics import body_to_wheels, flat_acceleration_cs
+from wmr_adrc.robot.signals import SIG, signal_value, sinusoid
 
-SP_DT = 0
-SP_NSUB = 1
-SP_NSAMPLES = 2
-SP_R = 3
-SP_B = 4
-SP_MU_T = 5
-SP_MU_S = 6
-SP_MU_W = 7
-SP_X0 = 8
-SP_Y0 = 9
-SP_TH0 = 10
-SP_V0 = 11
-SP_AFTER = 12  # first sample index counted in the *_after metrics
-SP_DELAY = 13  # measurement delay [whole controller samples]
-SP_MDIV = 14  # a new measurement every SP_MDIV controller samples (>= 1)
-SP_SIZE = 15
+#: Float simulation parameters ``sp`` (float64[len(SP)]).
+SP = layout("SP", """
+    dt              # plant step [s]
+    r b             # wheel radius, half track [m]
+    mu_t mu_s mu_w  # slip (25)
+    x0 y0 theta0 v0 # true start
+""")
+#: Integer simulation parameters ``si`` (int64[len(SI)]).
+SI = layout("SI", """
+    n_sub       # plant steps per controller sample
+    n_samples   # controller samples N
+    after       # first sample index counted in the *_after metrics
+    delay       # measurement delay [whole controller samples]
+    mdiv        # a new measurement every mdiv controller samples (>= 1)
+""")
 
 #: |x|, |y| or |v| beyond this (or any non-finite value) ends a run as diverged.
 DIVERGENCE_LIMIT = 1.0e6
 
-# record columns (one row per controller sample)
-REC_COLUMNS = (
-    "t", "x", "y", "theta", "v", "w", "omega_r", "omega_l",
-    "x_ref", "y_ref", "error_x", "error_y", "error",
-    "u1", "u2", "nu1", "nu2",
-    "zx_pos", "zx_vel", "tau_hat_x", "zy_pos", "zy_vel", "tau_hat_y",
-    "tau_x", "tau_y",
-    "x_meas", "y_meas", "theta_meas", "saturated",
-)  # fmt: skip
-REC_SIZE = len(REC_COLUMNS)
+#: Record columns, one row per controller sample (float64[N, len(REC)]).
+REC = layout("REC", """
+    t x y theta v w omega_r omega_l
+    x_ref y_ref error_x error_y error
+    u1 u2 nu1 nu2
+    zx_pos zx_vel tau_hat_x zy_pos zy_vel tau_hat_y
+    tau_x tau_y
+    x_meas y_meas theta_meas saturated
+""")
+REC_COLUMNS = REC._fields
+REC_SIZE = len(REC)
 
-# metric accumulator layout returned by run_closed_loop
-M_STATUS = 0  # 0 ok, 1 diverged
-M_TFAIL = 1
-M_NDONE = 2  # samples completed
-M_SSE = 3  # sum e^2 over all samples
-M_SSE_AFTER = 4
-M_NAFTER = 5
-M_MAX_AFTER = 6
-M_FINAL = 7
-M_IAE = 8
-M_ISE = 9
-M_ITAE = 10
-M_EFFORT = 11
-M_TV_V = 12
-M_TV_W = 13
-M_PEAK_WHEEL = 14
-M_TAU_SSE_X = 15
-M_TAU_SSE_Y = 16
-M_SAT = 17  # samples in which the actuator stage limited the command
-M_SIZE = 18
+#: Metric accumulators filled by run_closed_loop (float64[len(M)]; status, ndone and
+#: nafter are counts, exact in a float; the array is the batch engine's result row).
+M = layout("M", """
+    status      # 0 ok, 1 diverged
+    tfail       # time of divergence [s]
+    ndone       # samples completed
+    sse         # sum e^2 over all samples
+    sse_after nafter max_after  # over the samples from SI.after on
+    final iae ise itae effort tv_v tv_w peak_wheel
+    tau_sse_x tau_sse_y         # sum (tau_hat - tau)^2 from SI.after on
+    sat         # samples in which the actuator stage limited the command
+""")
+M_SIZE = len(M)
+# the names M_<FIELD> read by analysis.metrics, derived from M
+for _f in M._fields:
+    globals()["M_" + _f.upper()] = getattr(M, _f)
+del _f
 
 
 @njit(cache=True, inline="always")
@@ -183,42 +171,50 @@ def rk4_step_dist(x, y, th, v, c0, s0, h, u1, u2, mu_t, mu_s, mu_w, d0x, d0y, dm
 # slip, gains, initial state... The table holds exactly the values signal_value /
 # signal_rate compute (same expressions, same times), so the results are bit for bit
 # those of evaluating the signals in the loop, without the sin() calls there.
-DT_SIN0 = 0  # sin(f t_k + p)
-DT_COS0 = 1  # cos(f t_k + p)
-DT_STAGE = 2  # then per substep j: sin at t_k + j dt + dt/2 (2 + 2j), at + dt (3 + 2j)
+#: Disturbance table columns: ``DT`` at the sample start t_k, then per plant substep j the
+#: sines at the RK4 stage times: ``dt_stage(j)`` at t_k + j dt + dt/2, ``dt_stage(j) + 1``
+#: at t_k + j dt + dt.
+DT = layout("DT", """
+    sin0    # sin(f t_k + p)
+    cos0    # cos(f t_k + p)
+""")
+
+
+@njit(cache=True, inline="always")
+def dt_stage(j):
+    """Column of substep j's mid-step sine (its end-of-step sine is the next column)."""
+    return len(DT) + 2 * j
 
 
 def dt_width(n_sub: int) -> int:
     """Columns of the disturbance table for ``n_sub`` plant steps per controller sample."""
-    return DT_STAGE + 2 * int(n_sub)
+    return dt_stage(int(n_sub))
 
 
 @njit(cache=True, nogil=True)
 def fill_disturbance_table(sigx, sigy, N, n_sub, dt, T, tab):
     """Fill ``tab`` (float64[nx + ny, >= N, >= dt_width(n_sub)]) for the packed signals."""
-    nx = int(sigx[2])
-    ny = int(sigy[2])
+    nx = int(sigx[SIG.count])
+    ny = int(sigy[SIG.count])
     hh = 0.5 * dt
     for r in range(nx + ny):
         if r < nx:
-            f = sigx[4 + 3 * r]
-            p = sigx[5 + 3 * r]
+            _, f, p = sinusoid(sigx, r)
         else:
-            f = sigy[4 + 3 * (r - nx)]
-            p = sigy[5 + 3 * (r - nx)]
+            _, f, p = sinusoid(sigy, r - nx)
         for k in range(N):
             t = k * T
-            tab[r, k, DT_SIN0] = np.sin(f * t + p)
-            tab[r, k, DT_COS0] = np.cos(f * t + p)
+            tab[r, k, DT.sin0] = np.sin(f * t + p)
+            tab[r, k, DT.cos0] = np.cos(f * t + p)
             for j in range(n_sub):
                 tj = t + j * dt
-                tab[r, k, DT_STAGE + 2 * j] = np.sin(f * (tj + hh) + p)
-                tab[r, k, DT_STAGE + 2 * j + 1] = np.sin(f * (tj + dt) + p)
+                tab[r, k, dt_stage(j)] = np.sin(f * (tj + hh) + p)
+                tab[r, k, dt_stage(j) + 1] = np.sin(f * (tj + dt) + p)
 
 
 def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np.ndarray:
     """The disturbance table of one run (see :func:`fill_disturbance_table`)."""
-    tab = np.empty((int(sigx[2]) + int(sigy[2]), int(N), dt_width(n_sub)))
+    tab = np.empty((int(sigx[SIG.count]) + int(sigy[SIG.count]), int(N), dt_width(n_sub)))
     fill_disturbance_table(sigx, sigy, int(N), int(n_sub), float(dt), float(T), tab)
     return tab
 
@@ -226,50 +222,49 @@ def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np
 @njit(cache=True, inline="always")
 def table_value(sig, tab, row0, k, col, t):
     """signal_value(sig, t) with the sines read from ``tab[row0 + i, k, col]``."""
-    out = sig[0] + sig[1] * t
-    n = int(sig[2])
-    for i in range(n):
-        out += sig[3 + 3 * i] * tab[row0 + i, k, col]
+    out = sig[SIG.offset] + sig[SIG.slope] * t
+    for i in range(int(sig[SIG.count])):
+        a, _, _ = sinusoid(sig, i)
+        out += a * tab[row0 + i, k, col]
     return out
 
 
 @njit(cache=True, inline="always")
 def table_rate(sig, tab, row0, k):
     """signal_rate(sig, t_k) with the cosines read from the table."""
-    out = sig[1]
-    n = int(sig[2])
-    for i in range(n):
-        j = 3 + 3 * i
-        out += sig[j] * sig[j + 1] * tab[row0 + i, k, DT_COS0]
+    out = sig[SIG.slope]
+    for i in range(int(sig[SIG.count])):
+        a, f, _ = sinusoid(sig, i)
+        out += a * f * tab[row0 + i, k, DT.cos0]
     return out
 
 
 @njit(cache=True)
-def run_closed_loop(sp, cp, cs, ref, sigx, sigy, dtab, noise, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec,
-                    m):  # fmt: skip
-    """Simulate one run. Fills the metric accumulators ``m`` (float64[M_SIZE]).
+def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau,
+                    rec, m):  # fmt: skip
+    """Simulate one run. Fills the metric accumulators ``m`` (float64[len(M)]).
 
     Parameters
     ----------
-    sp : float64[SP_SIZE]  simulation parameters
-    cp : float64[CP_SIZE]  controller parameters
+    sp : float64[len(SP)]  simulation parameters (layout SP)
+    si : int64[len(SI)]    integer simulation parameters (layout SI)
+    cp : float64[len(CP)]  controller parameters (layout laws.CP)
     cs : float64[1 + 2n]   initial controller state (v0, observer states), updated
-    ref : float64[N, 6]    reference ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` per sample
+    ref : float64[N, 6]    reference rows (layout laws.REF) per sample
     sigx, sigy : packed disturbance signals (see :mod:`wmr_adrc.robot.signals`)
     dtab : float64[nx + ny, >= N, >= dt_width(n_sub)]  their disturbance table
     noise : float64[N or 0, 3]  measurement noise [m, m, rad] per sample (none if 0 rows)
     obs_* : observer recursion (see :func:`controller_step`)
-    rec : float64[N or 0, REC_SIZE]  time series, written when it has N rows
+    rec : float64[N or 0, len(REC)]  time series, written when it has N rows
     """
     n = obs_P.shape[1]
-    N = int(sp[SP_NSAMPLES])
+    N = si[SI.n_samples]
     # branch-free on arrays in the loop: it reads row k * ni of nz (a zero row when noise-free)
     nz = noise if noise.shape[0] >= N else np.zeros((1, 3))
     # ring buffer of measured poses, long enough for delay + hold
-    n_hist = int(sp[SP_DELAY]) + max(1, int(sp[SP_MDIV]))
-    # out starts at zero: the actuator stage's previous w is 0 (the robot starts with w = 0)
-    closed_loop(sp, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec, m,
-                np.empty(n), np.empty(n), np.zeros(OUT_SIZE), np.zeros((n_hist, 3)))  # fmt: skip
+    n_hist = si[SI.delay] + max(1, si[SI.mdiv])
+    closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec, m,
+                np.empty(n), np.empty(n), np.zeros(len(OUT)), np.zeros((n_hist, 3)))  # fmt: skip
 
 
 # The loop of run_closed_loop, compiled without the runtime's reference counting
@@ -279,40 +274,40 @@ def run_closed_loop(sp, cp, cs, ref, sigx, sigy, dtab, noise, obs_P, obs_q, obs_
 # more than half the step). error_model="numpy" drops the ZeroDivisionError branches
 # (no divisor in the loop can be 0: v_min > 0). Neither changes a single number.
 @njit(cache=True, _nrt=False, error_model="numpy")
-def closed_loop(sp, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec, m, zh,
-                work, out, hist):  # fmt: skip
+def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec, m,
+                zh, work, out, hist):  # fmt: skip
     """The loop of :func:`run_closed_loop`.
 
     ``nz``: the noise rows (N, 3), or one zero row when noise-free; scratch ``zh, work``
-    float64[n], ``out`` float64[OUT_SIZE] (zeros), ``hist`` float64[delay + mdiv, 3] (zeros).
+    float64[n], ``out`` float64[len(OUT)], ``hist`` float64[delay + mdiv, 3] (zeros).
     """
-    dt = sp[SP_DT]
-    n_sub = int(sp[SP_NSUB])
-    N = int(sp[SP_NSAMPLES])
-    r = sp[SP_R]
-    b = sp[SP_B]
-    mu_t = sp[SP_MU_T]
-    mu_s = sp[SP_MU_S]
-    mu_w = sp[SP_MU_W]
-    after = int(sp[SP_AFTER])
-    T = cp[CP_T]
+    dt = sp[SP.dt]
+    n_sub = si[SI.n_sub]
+    N = si[SI.n_samples]
+    r = sp[SP.r]
+    b = sp[SP.b]
+    mu_t = sp[SP.mu_t]
+    mu_s = sp[SP.mu_s]
+    mu_w = sp[SP.mu_w]
+    after = si[SI.after]
+    T = cp[CP.T]
     record = rec.shape[0] >= N
-    ny0 = int(sigx[2])  # first table row of the y sinusoids
-    x = sp[SP_X0]
-    y = sp[SP_Y0]
-    th = sp[SP_TH0]
-    v = sp[SP_V0]
-    delay = int(sp[SP_DELAY])
-    mdiv = max(1, int(sp[SP_MDIV]))
+    ny0 = int(sigx[SIG.count])  # first table row of the y sinusoids
+    x = sp[SP.x0]
+    y = sp[SP.y0]
+    th = sp[SP.theta0]
+    v = sp[SP.v0]
+    delay = si[SI.delay]
+    mdiv = max(1, si[SI.mdiv])
     n_hist = delay + mdiv
     ni = 1 if nz.shape[0] >= N else 0
     wslot = 0  # ring slot written at this sample (k mod n_hist)
     rslot = 0  # ring slot of the measurement in use
     phase = 0  # samples since that measurement was taken, mod mdiv
-    for i in range(M_SIZE):
+    for i in range(len(M)):
         m[i] = 0.0
     v_prev = 0.0
-    w_prev = 0.0
+    w_prev = 0.0  # the previous command's w: the robot starts with w = 0
     for k in range(N):
         t = k * T
         # ---- measurement: the pose taken at sample j = a multiple of mdiv, used delay samples later
@@ -342,87 +337,92 @@ def closed_loop(sp, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, ob
         else:
             c_m = np.cos(mth)
             s_m = np.sin(mth)
-        controller_step_cs(cp, cs, mx, my, c_m, s_m, ref[k], obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
-                           out)  # fmt: skip
-        u1 = out[OUT_U1]
-        u2 = out[OUT_U2]
+        rk = ref[k]
+        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh,
+                           work, out)  # fmt: skip
+        u1 = out[OUT.u1]
+        u2 = out[OUT.u2]
         if not (np.isfinite(u1) and np.isfinite(u2)):
-            m[M_STATUS] = 1.0
-            m[M_TFAIL] = t
+            m[M.status] = 1.0
+            m[M.tfail] = t
             return
-        ex = ref[k, 0] - x
-        ey = ref[k, 1] - y
+        ex = rk[REF.x] - x
+        ey = rk[REF.y] - y
         e2 = ex * ex + ey * ey
         e = np.sqrt(e2)
-        wr = (v + b * u2) / r  # inverse of (2)-(3)
-        wl = (v - b * u2) / r
+        wr, wl = body_to_wheels(v, u2, r, b)  # (2)-(3)
         # true lumped disturbance (33): actual flat acceleration minus applied nu
         dxr = table_rate(sigx, dtab, 0, k)  # signal_rate(sigx, t)
         dyr = table_rate(sigy, dtab, ny0, k)
         xdd, ydd = flat_acceleration_cs(cth, sth, v, u1, u2, mu_t, mu_s, mu_w, dxr, dyr)
-        tau_x = xdd - out[OUT_NU1]
-        tau_y = ydd - out[OUT_NU2]
+        tau_x = xdd - out[OUT.nu1]
+        tau_y = ydd - out[OUT.nu2]
         # ---- metrics (rectangle rule over the held samples)
-        m[M_SSE] += e2
-        m[M_IAE] += e * T
-        m[M_ISE] += e2 * T
-        m[M_ITAE] += t * e * T
-        m[M_EFFORT] += (u1 * u1 + u2 * u2) * T
+        m[M.sse] += e2
+        m[M.iae] += e * T
+        m[M.ise] += e2 * T
+        m[M.itae] += t * e * T
+        m[M.effort] += (u1 * u1 + u2 * u2) * T
         if k > 0:
-            m[M_TV_V] += abs(v - v_prev)
-            m[M_TV_W] += abs(u2 - w_prev)
+            m[M.tv_v] += abs(v - v_prev)
+            m[M.tv_w] += abs(u2 - w_prev)
         v_prev = v
         w_prev = u2
         pw = max(abs(wr), abs(wl))
-        if pw > m[M_PEAK_WHEEL]:
-            m[M_PEAK_WHEEL] = pw
+        if pw > m[M.peak_wheel]:
+            m[M.peak_wheel] = pw
         if k >= after:
-            m[M_SSE_AFTER] += e2
-            m[M_NAFTER] += 1.0
-            if e > m[M_MAX_AFTER]:
-                m[M_MAX_AFTER] = e
-            m[M_TAU_SSE_X] += (out[OUT_ZX + 2] - tau_x) ** 2
-            m[M_TAU_SSE_Y] += (out[OUT_ZY + 2] - tau_y) ** 2
-        m[M_SAT] += out[OUT_SAT]
-        m[M_FINAL] = e
-        m[M_NDONE] = k + 1
+            m[M.sse_after] += e2
+            m[M.nafter] += 1.0
+            if e > m[M.max_after]:
+                m[M.max_after] = e
+            m[M.tau_sse_x] += (out[OUT.tau_hat_x] - tau_x) ** 2
+            m[M.tau_sse_y] += (out[OUT.tau_hat_y] - tau_y) ** 2
+        m[M.sat] += out[OUT.saturated]
+        m[M.final] = e
+        m[M.ndone] = k + 1
         if record:
-            rec[k, 0] = t
-            rec[k, 1] = x
-            rec[k, 2] = y
-            rec[k, 3] = th
-            rec[k, 4] = v
-            rec[k, 5] = u2
-            rec[k, 6] = wr
-            rec[k, 7] = wl
-            rec[k, 8] = ref[k, 0]
-            rec[k, 9] = ref[k, 1]
-            rec[k, 10] = ex
-            rec[k, 11] = ey
-            rec[k, 12] = e
-            rec[k, 13] = u1
-            rec[k, 14] = u2
-            rec[k, 15] = out[OUT_NU1]
-            rec[k, 16] = out[OUT_NU2]
-            for i in range(6):
-                rec[k, 17 + i] = out[OUT_ZX + i]
-            rec[k, 23] = tau_x
-            rec[k, 24] = tau_y
-            rec[k, 25] = mx
-            rec[k, 26] = my
-            rec[k, 27] = mth
-            rec[k, 28] = out[OUT_SAT]
+            row = rec[k]
+            row[REC.t] = t
+            row[REC.x] = x
+            row[REC.y] = y
+            row[REC.theta] = th
+            row[REC.v] = v
+            row[REC.w] = u2
+            row[REC.omega_r] = wr
+            row[REC.omega_l] = wl
+            row[REC.x_ref] = rk[REF.x]
+            row[REC.y_ref] = rk[REF.y]
+            row[REC.error_x] = ex
+            row[REC.error_y] = ey
+            row[REC.error] = e
+            row[REC.u1] = u1
+            row[REC.u2] = u2
+            row[REC.nu1] = out[OUT.nu1]
+            row[REC.nu2] = out[OUT.nu2]
+            row[REC.zx_pos] = out[OUT.zx_pos]
+            row[REC.zx_vel] = out[OUT.zx_vel]
+            row[REC.tau_hat_x] = out[OUT.tau_hat_x]
+            row[REC.zy_pos] = out[OUT.zy_pos]
+            row[REC.zy_vel] = out[OUT.zy_vel]
+            row[REC.tau_hat_y] = out[OUT.tau_hat_y]
+            row[REC.tau_x] = tau_x
+            row[REC.tau_y] = tau_y
+            row[REC.x_meas] = mx
+            row[REC.y_meas] = my
+            row[REC.theta_meas] = mth
+            row[REC.saturated] = out[OUT.saturated]
         if k == N - 1:
             break
         # ---- plant over the sample, inputs held
-        d0x = table_value(sigx, dtab, 0, k, DT_SIN0, t)  # signal_value(sigx, t)
-        d0y = table_value(sigy, dtab, ny0, k, DT_SIN0, t)
+        d0x = table_value(sigx, dtab, 0, k, DT.sin0, t)  # signal_value(sigx, t)
+        d0y = table_value(sigy, dtab, ny0, k, DT.sin0, t)
         for j in range(n_sub):
             if j > 0:
                 cth = np.cos(th)
                 sth = np.sin(th)
             tj = t + j * dt
-            cm = DT_STAGE + 2 * j
+            cm = dt_stage(j)
             dmx = table_value(sigx, dtab, 0, k, cm, tj + 0.5 * dt)  # signal_value(sigx, tj + dt/2)
             dmy = table_value(sigy, dtab, ny0, k, cm, tj + 0.5 * dt)
             d1x = table_value(sigx, dtab, 0, k, cm + 1, tj + dt)
@@ -434,6 +434,6 @@ def closed_loop(sp, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, ob
         # any NaN fails these comparisons too
         if not (abs(x) < DIVERGENCE_LIMIT and abs(y) < DIVERGENCE_LIMIT and abs(th) < DIVERGENCE_LIMIT
                 and abs(v) < DIVERGENCE_LIMIT):  # fmt: skip
-            m[M_STATUS] = 1.0
-            m[M_TFAIL] = (k + 1) * T
+            m[M.status] = 1.0
+            m[M.tfail] = (k + 1) * T
             return

@@ -11,26 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wmr_adrc.controllers.laws import (
-    CONTROLLER_KINDS,
-    CP_B,
-    CP_BETA,
-    CP_BOUNDARY,
-    CP_ESO_REQ,
-    CP_K,
-    CP_KIND,
-    CP_LAM1,
-    CP_LAM2,
-    CP_MAX_V,
-    CP_MAX_W,
-    CP_MAX_WACC,
-    CP_MAX_WHEEL,
-    CP_R,
-    CP_SING,
-    CP_SIZE,
-    CP_T,
-    CP_VMIN,
-)
+from wmr_adrc.controllers.laws import CONTROLLER_KINDS, CP, CS
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import DiscreteObserver, initial_state
@@ -92,25 +73,25 @@ def controller_params(scenario, controller: str) -> np.ndarray:
         raise ConfigError(f"controllers: unknown controller {controller!r} (one of {', '.join(CONTROLLER_KINDS)})")
     g = scenario.gains
     lam1, lam2 = g.lambdas  # (22)
-    cp = np.zeros(CP_SIZE)
-    cp[CP_KIND] = CONTROLLER_KINDS[controller]
-    cp[CP_LAM1] = lam1
-    cp[CP_LAM2] = lam2
-    cp[CP_BETA] = g.smc_beta
-    cp[CP_K] = g.smc_k
-    cp[CP_BOUNDARY] = g.smc_boundary
-    cp[CP_VMIN] = g.v_min
-    cp[CP_SING] = SINGULARITY_MODES[g.singularity]
-    cp[CP_T] = scenario.sample_time
+    cp = np.zeros(len(CP))
+    cp[CP.kind] = CONTROLLER_KINDS[controller]
+    cp[CP.lam1] = lam1
+    cp[CP.lam2] = lam2
+    cp[CP.beta] = g.smc_beta
+    cp[CP.k] = g.smc_k
+    cp[CP.boundary] = g.smc_boundary
+    cp[CP.v_min] = g.v_min
+    cp[CP.singularity] = SINGULARITY_MODES[g.singularity]
+    cp[CP.T] = scenario.sample_time
     a = scenario.actuator
     unlimited = lambda x: math.inf if x is None else float(x)  # noqa: E731
-    cp[CP_MAX_WHEEL] = unlimited(a.max_wheel_speed)
-    cp[CP_MAX_WACC] = unlimited(a.max_wheel_accel)
-    cp[CP_MAX_V] = unlimited(a.max_v)
-    cp[CP_MAX_W] = unlimited(a.max_w)
-    cp[CP_R] = scenario.robot.wheel_radius
-    cp[CP_B] = scenario.robot.half_track
-    cp[CP_ESO_REQ] = 0.0 if a.anti_windup else 1.0
+    cp[CP.max_wheel] = unlimited(a.max_wheel_speed)
+    cp[CP.max_wacc] = unlimited(a.max_wheel_accel)
+    cp[CP.max_v] = unlimited(a.max_v)
+    cp[CP.max_w] = unlimited(a.max_w)
+    cp[CP.r] = scenario.robot.wheel_radius
+    cp[CP.b] = scenario.robot.half_track
+    cp[CP.eso_req] = 0.0 if a.anti_windup else 1.0
     return cp
 
 
@@ -144,10 +125,11 @@ def observers(scenario) -> ObserverArrays:
 def controller_state(ic: InitialCondition, obs: ObserverArrays) -> np.ndarray:
     """Initial ``cs = [v, z_x, z_y]``: ESO at the measured position, nominal velocity, tau = 0."""
     n = obs.order
-    cs = np.zeros(1 + 2 * n)
-    cs[0] = ic.v
-    cs[1 : 1 + n] = initial_state_for(n, ic.x, ic.v * math.cos(ic.theta))
-    cs[1 + n :] = initial_state_for(n, ic.y, ic.v * math.sin(ic.theta))
+    z0 = len(CS)
+    cs = np.zeros(z0 + 2 * n)
+    cs[CS.v] = ic.v
+    cs[z0 : z0 + n] = initial_state_for(n, ic.x, ic.v * math.cos(ic.theta))
+    cs[z0 + n :] = initial_state_for(n, ic.y, ic.v * math.sin(ic.theta))
     return cs
 
 
@@ -165,26 +147,34 @@ def reference_samples(scenario) -> np.ndarray:
     return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 6))
 
 
-def sim_params(scenario, ic: InitialCondition) -> np.ndarray:
-    sp = np.zeros(K.SP_SIZE)
-    sp[K.SP_DT] = scenario.dt
-    sp[K.SP_NSUB] = scenario.substeps
-    sp[K.SP_NSAMPLES] = scenario.n_samples
-    sp[K.SP_R] = scenario.robot.wheel_radius
-    sp[K.SP_B] = scenario.robot.half_track
-    sp[K.SP_MU_T] = scenario.slip.mu_t
-    sp[K.SP_MU_S] = scenario.slip.mu_s
-    sp[K.SP_MU_W] = scenario.slip.mu_w
-    sp[K.SP_X0] = ic.x
-    sp[K.SP_Y0] = ic.y
-    sp[K.SP_TH0] = ic.theta
-    sp[K.SP_V0] = ic.v
-    sp[K.SP_AFTER] = int(math.ceil(scenario.metrics.after / scenario.sample_time - 1e-9))
+def sim_params(scenario, ic: InitialCondition) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's simulation parameters ``(sp, si)``: floats (layout SP), integers (layout SI)."""
+    SP, SI = K.SP, K.SI
+    sp = np.zeros(len(SP))
+    sp[SP.dt] = scenario.dt
+    sp[SP.r] = scenario.robot.wheel_radius
+    sp[SP.b] = scenario.robot.half_track
+    sp[SP.mu_t] = scenario.slip.mu_t
+    sp[SP.mu_s] = scenario.slip.mu_s
+    sp[SP.mu_w] = scenario.slip.mu_w
+    sp[SP.x0] = ic.x
+    sp[SP.y0] = ic.y
+    sp[SP.theta0] = ic.theta
+    sp[SP.v0] = ic.v
+    si = np.zeros(len(SI), dtype=np.int64)
+    si[SI.n_sub] = scenario.substeps
+    si[SI.n_samples] = scenario.n_samples
+    si[SI.after] = metrics_start(scenario)
     sn = scenario.sensor
-    sp[K.SP_DELAY] = sn.delay_samples
+    si[SI.delay] = sn.delay_samples
     mp = scenario.sample_time if sn.measurement_period is None else sn.measurement_period
-    sp[K.SP_MDIV] = max(1, int(round(mp / scenario.sample_time)))
-    return sp
+    si[SI.mdiv] = max(1, int(round(mp / scenario.sample_time)))
+    return sp, si
+
+
+def metrics_start(scenario) -> int:
+    """Index of the first controller sample counted in the ``*_after`` metrics (t_k >= metrics.after)."""
+    return int(math.ceil(scenario.metrics.after / scenario.sample_time - 1e-9))
 
 
 @dataclass
@@ -192,6 +182,7 @@ class RunArrays:
     """Everything :func:`~wmr_adrc.simulation.kernel.run_closed_loop` takes for one run."""
 
     sp: np.ndarray
+    si: np.ndarray
     cp: np.ndarray
     cs: np.ndarray
     ref: np.ndarray
@@ -202,7 +193,7 @@ class RunArrays:
     noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) sensor noise or (0, 3)
 
     def kernel_args(self, rec: np.ndarray, m: np.ndarray):
-        return (self.sp, self.cp, self.cs.copy(), self.ref, self.sigx, self.sigy, self.dtab, self.noise,
+        return (self.sp, self.si, self.cp, self.cs.copy(), self.ref, self.sigx, self.sigy, self.dtab, self.noise,
                 *self.obs.as_tuple(),
                 rec, m)  # fmt: skip
 
@@ -214,8 +205,10 @@ def run_arrays(scenario, controller: str, *, ref: np.ndarray | None = None) -> R
     obs = observers(scenario)
     sigx = scenario.disturbance_x.pack()
     sigy = scenario.disturbance_y.pack()
+    sp, si = sim_params(scenario, ic)
     return RunArrays(
-        sp=sim_params(scenario, ic),
+        sp=sp,
+        si=si,
         cp=controller_params(scenario, controller),
         cs=controller_state(ic, obs),
         ref=reference_samples(scenario) if ref is None else ref,
@@ -241,6 +234,7 @@ __all__ = [
     "disturbance_table_of",
     "initial_condition",
     "initial_state",
+    "metrics_start",
     "observers",
     "reference_samples",
     "run_arrays",
