@@ -82,7 +82,7 @@ def test_streaming_metrics_equal_numpy_recomputation(paper, controller):
 @pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
 def test_controller_objects_reproduce_the_kernel(paper, controller):
     # filterpy habit: the stateful class and the compiled loop are the same law
-    from wmr_adrc.simulation.kernel import rk4_step
+    from wmr_adrc.robot.plant import rk4_step
 
     r = simulate(paper, controller)
     ctl = make_controller(controller, paper)

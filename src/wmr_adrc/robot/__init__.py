@@ -1,4 +1,4 @@
-"""Robot model: wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, disturbances."""
+"""Robot model: wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, plant and RK4 step, disturbances."""
 
 from wmr_adrc.robot.kinematics import (
     body_to_wheels,
@@ -9,6 +9,7 @@ from wmr_adrc.robot.kinematics import (
     wheels_to_body,
 )
 from wmr_adrc.robot.params import RobotParams, SlipParams
+from wmr_adrc.robot.plant import plant_rhs, rk4_step
 from wmr_adrc.robot.signals import WIND_60, Signal
 
 __all__ = [
@@ -20,6 +21,8 @@ __all__ = [
     "flat_acceleration",
     "ideal_rhs",
     "nonholonomic_residual",
+    "plant_rhs",
+    "rk4_step",
     "uncertain_velocity",
     "wheels_to_body",
 ]

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from wmr_adrc.robot.plant import plant_rhs
+
 
 @njit(cache=True, inline="always")
 def body_to_wheels(v, w, r, b):
@@ -46,16 +48,10 @@ def uncertain_velocity(theta, v, w, mu_t, mu_s, mu_w, dist_x, dist_y):
     Slip velocities (25), one coefficient each as bounds (26) allow:
     ``v_t = mu_t v`` (forward), ``v_s = mu_s v`` (lateral), ``w_s = mu_w v`` (angular;
     ``mu_w`` has units 1/m). ``dist_x``, ``dist_y`` are the external disturbances
-    Delta_x, Delta_y [m/s] (the wind (60) in Section 5).
+    Delta_x, Delta_y [m/s] (the wind (60) in Section 5). Evaluates the simulator's own
+    :func:`wmr_adrc.robot.plant.plant_rhs`.
     """
-    c = np.cos(theta)
-    s = np.sin(theta)
-    v_t = mu_t * v
-    v_s = mu_s * v
-    w_s = mu_w * v
-    xdot = c * v + v_t * c + v_s * s + dist_x  # (24) first row
-    ydot = s * v + v_t * s - v_s * c + dist_y  # (24) second row
-    thdot = w + w_s  # (24) third row
+    xdot, ydot, thdot, _ = plant_rhs(np.cos(theta), np.sin(theta), v, 0.0, w, mu_t, mu_s, mu_w, dist_x, dist_y)
     return xdot, ydot, thdot
 
 

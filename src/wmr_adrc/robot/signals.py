@@ -51,6 +51,83 @@ def signal_rate(sig, t):
     return out
 
 
+# ---- disturbance table (the signals as the compiled kernel reads them)
+# The disturbances are functions of time only, evaluated at the same times in every
+# run: sample starts t_k = k T and the RK4 stage times t_k + j dt + {dt/2, dt}. Their
+# sines (and the cosines at t_k, for the rates) are tabulated once per distinct set of
+# (frequency, phase), shape (rows, N, dt_width(n_sub)), rows = the x sinusoids then the
+# y sinusoids, and shared by every run that differs only in amplitudes, offsets, slopes,
+# slip, gains, initial state... The table holds exactly the values signal_value /
+# signal_rate compute (same expressions, same times), so the results are bit for bit
+# those of evaluating the signals in the loop, without the sin() calls there.
+#: Disturbance table columns: ``DT`` at the sample start t_k, then per plant substep j the
+#: sines at the RK4 stage times: ``dt_stage(j)`` at t_k + j dt + dt/2, ``dt_stage(j) + 1``
+#: at t_k + j dt + dt.
+DT = layout("DT", """
+    sin0    # sin(f t_k + p)
+    cos0    # cos(f t_k + p)
+""")
+
+
+@njit(cache=True, inline="always")
+def dt_stage(j):
+    """Column of substep j's mid-step sine (its end-of-step sine is the next column)."""
+    return len(DT) + 2 * j
+
+
+def dt_width(n_sub: int) -> int:
+    """Columns of the disturbance table for ``n_sub`` plant steps per controller sample."""
+    return dt_stage(int(n_sub))
+
+
+@njit(cache=True, nogil=True)
+def fill_disturbance_table(sigx, sigy, N, n_sub, dt, T, tab):
+    """Fill ``tab`` (float64[nx + ny, >= N, >= dt_width(n_sub)]) for the packed signals."""
+    nx = int(sigx[SIG.count])
+    ny = int(sigy[SIG.count])
+    hh = 0.5 * dt
+    for r in range(nx + ny):
+        if r < nx:
+            _, f, p = sinusoid(sigx, r)
+        else:
+            _, f, p = sinusoid(sigy, r - nx)
+        for k in range(N):
+            t = k * T
+            tab[r, k, DT.sin0] = np.sin(f * t + p)
+            tab[r, k, DT.cos0] = np.cos(f * t + p)
+            for j in range(n_sub):
+                tj = t + j * dt
+                tab[r, k, dt_stage(j)] = np.sin(f * (tj + hh) + p)
+                tab[r, k, dt_stage(j) + 1] = np.sin(f * (tj + dt) + p)
+
+
+def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np.ndarray:
+    """The disturbance table of one run (see :func:`fill_disturbance_table`)."""
+    tab = np.empty((int(sigx[SIG.count]) + int(sigy[SIG.count]), int(N), dt_width(n_sub)))
+    fill_disturbance_table(sigx, sigy, int(N), int(n_sub), float(dt), float(T), tab)
+    return tab
+
+
+@njit(cache=True, inline="always")
+def table_value(sig, tab, row0, k, col, t):
+    """signal_value(sig, t) with the sines read from ``tab[row0 + i, k, col]``."""
+    out = sig[SIG.offset] + sig[SIG.slope] * t
+    for i in range(int(sig[SIG.count])):
+        a, _, _ = sinusoid(sig, i)
+        out += a * tab[row0 + i, k, col]
+    return out
+
+
+@njit(cache=True, inline="always")
+def table_rate(sig, tab, row0, k):
+    """signal_rate(sig, t_k) with the cosines read from the table."""
+    out = sig[SIG.slope]
+    for i in range(int(sig[SIG.count])):
+        a, f, _ = sinusoid(sig, i)
+        out += a * f * tab[row0 + i, k, DT.cos0]
+    return out
+
+
 @dataclass(frozen=True)
 class Signal:
     """``offset + slope t + sum amplitude sin(frequency t + phase)``.

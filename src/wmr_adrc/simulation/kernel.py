@@ -1,5 +1,8 @@
 """The compiled closed loop: uncertain plant (24)+(13) under RK4, sampled controller.
 
+The plant and its RK4 step are the robot model's (:mod:`wmr_adrc.robot.plant`); this
+module closes the loop around them.
+
 One function, :func:`run_closed_loop`, integrates the plant with fixed-step RK4 at dt,
 runs :func:`wmr_adrc.controllers.laws.controller_step` every ``n_sub`` steps
 (``sample_time = n_sub * dt``) with the inputs held (zero-order hold), accumulates the
@@ -30,7 +33,17 @@ from numba import njit
 from wmr_adrc.controllers.laws import CP, OUT, REF, controller_step_cs
 from wmr_adrc.layout import layout
 from wmr_adrc.robot.kinematics import body_to_wheels, flat_acceleration_cs
-from wmr_adrc.robot.signals import SIG, signal_value, sinusoid
+from wmr_adrc.robot.plant import rk4_step, rk4_step_dist
+from wmr_adrc.robot.signals import (
+    DT,
+    SIG,
+    disturbance_table,
+    dt_stage,
+    dt_width,
+    fill_disturbance_table,
+    table_rate,
+    table_value,
+)
 
 #: Float simulation parameters ``sp`` (float64[len(SP)]).
 SP = layout("SP", """
@@ -80,163 +93,6 @@ M_SIZE = len(M)
 for _f in M._fields:
     globals()["M_" + _f.upper()] = getattr(M, _f)
 del _f
-
-
-@njit(cache=True, inline="always")
-def plant_rhs(c, s, v, u1, u2, mu_t, mu_s, mu_w, dx, dy):
-    """(24) with slip (25) and the dynamic extension (13): ``(x', y', theta', v')``.
-
-    ``c, s`` are cos, sin of theta; ``dx, dy`` the disturbances Delta_x, Delta_y.
-    """
-    a = (1.0 + mu_t) * v
-    b = mu_s * v
-    return a * c + b * s + dx, a * s - b * c + dy, u2 + mu_w * v, u1
-
-
-@njit(cache=True, inline="always")
-def rk4_step(x, y, th, v, c0, s0, t, h, u1, u2, mu_t, mu_s, mu_w, sigx, sigy, d0x, d0y):
-    """One classical RK4 step of (24)+(13), inputs held, disturbances from the packed signals.
-
-    ``c0, s0`` are cos, sin of th and ``d0x, d0y`` the disturbances at t (the caller
-    has them already). Returns ``(x, y, th, v, d1x, d1y)`` at t + h, with the
-    disturbances at t + h for the next step. (The kernel reads the disturbances from
-    its table and calls :func:`rk4_step_dist` directly.)
-    """
-    hh = 0.5 * h
-    dmx = signal_value(sigx, t + hh)
-    dmy = signal_value(sigy, t + hh)
-    d1x = signal_value(sigx, t + h)
-    d1y = signal_value(sigy, t + h)
-    x, y, th, v = rk4_step_dist(x, y, th, v, c0, s0, h, u1, u2, mu_t, mu_s, mu_w, d0x, d0y, dmx, dmy, d1x, d1y)
-    return x, y, th, v, d1x, d1y
-
-
-#: |delta| up to which :func:`rotate` uses its series (beyond: libm cos/sin of theta + delta)
-ROTATE_SERIES_MAX = 0.25
-
-
-@njit(cache=True, inline="always")
-def rotate(th, c0, s0, delta):
-    """``(cos(th + delta), sin(th + delta))`` from ``c0, s0`` = cos, sin of th.
-
-    An RK4 stage turns the heading by a small angle (delta = h theta'/2 or h theta'),
-    so the angle-addition formula with Taylor series of cos and sin of delta replaces
-    two libm calls: the series is cut after delta^12 (cos) and delta^11 (sin), whose
-    remainders are below 1e-17 for |delta| <= 0.25. Larger turns (w beyond 500 rad/s
-    at h = 1 ms) fall back to libm.
-    """
-    if abs(delta) > ROTATE_SERIES_MAX:
-        return np.cos(th + delta), np.sin(th + delta)
-    d2 = delta * delta
-    cd = 1.0 + d2 * (-1.0 / 2 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320 + d2 * (
-        -1.0 / 3628800 + d2 / 479001600)))))  # fmt: skip
-    sd = delta * (1.0 + d2 * (-1.0 / 6 + d2 * (1.0 / 120 + d2 * (-1.0 / 5040 + d2 * (1.0 / 362880 + d2 * (
-        -1.0 / 39916800))))))  # fmt: skip
-    return c0 * cd - s0 * sd, s0 * cd + c0 * sd
-
-
-@njit(cache=True, inline="always")
-def rk4_step_dist(x, y, th, v, c0, s0, h, u1, u2, mu_t, mu_s, mu_w, d0x, d0y, dmx, dmy, d1x, d1y):
-    """One classical RK4 step of (24)+(13), inputs held. Scalars in, scalars out.
-
-    ``c0, s0`` are cos, sin of th; ``d0*, dm*, d1*`` the disturbances at the step's
-    start, middle and end. Returns ``(x, y, th, v)`` at t + h.
-    """
-    hh = 0.5 * h
-    a1, b1, c1, e1 = plant_rhs(c0, s0, v, u1, u2, mu_t, mu_s, mu_w, d0x, d0y)
-    c2_, s2_ = rotate(th, c0, s0, hh * c1)  # heading th + h/2 k1
-    v2 = v + hh * e1
-    a2, b2, c2, e2 = plant_rhs(c2_, s2_, v2, u1, u2, mu_t, mu_s, mu_w, dmx, dmy)
-    c3_, s3_ = rotate(th, c0, s0, hh * c2)  # th + h/2 k2
-    v3 = v + hh * e2
-    a3, b3, c3, e3 = plant_rhs(c3_, s3_, v3, u1, u2, mu_t, mu_s, mu_w, dmx, dmy)
-    c4_, s4_ = rotate(th, c0, s0, h * c3)  # th + h k3
-    v4 = v + h * e3
-    a4, b4, c4, e4 = plant_rhs(c4_, s4_, v4, u1, u2, mu_t, mu_s, mu_w, d1x, d1y)
-    w6 = h / 6.0
-    return (
-        x + w6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
-        y + w6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
-        th + w6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4),
-        v + w6 * (e1 + 2.0 * e2 + 2.0 * e3 + e4),
-    )
-
-
-# ---- disturbance table
-# The disturbances are functions of time only, evaluated at the same times in every
-# run: sample starts t_k = k T and the RK4 stage times t_k + j dt + {dt/2, dt}. Their
-# sines (and the cosines at t_k, for the rates) are tabulated once per distinct set of
-# (frequency, phase), shape (rows, N, dt_width(n_sub)), rows = the x sinusoids then the
-# y sinusoids, and shared by every run that differs only in amplitudes, offsets, slopes,
-# slip, gains, initial state... The table holds exactly the values signal_value /
-# signal_rate compute (same expressions, same times), so the results are bit for bit
-# those of evaluating the signals in the loop, without the sin() calls there.
-#: Disturbance table columns: ``DT`` at the sample start t_k, then per plant substep j the
-#: sines at the RK4 stage times: ``dt_stage(j)`` at t_k + j dt + dt/2, ``dt_stage(j) + 1``
-#: at t_k + j dt + dt.
-DT = layout("DT", """
-    sin0    # sin(f t_k + p)
-    cos0    # cos(f t_k + p)
-""")
-
-
-@njit(cache=True, inline="always")
-def dt_stage(j):
-    """Column of substep j's mid-step sine (its end-of-step sine is the next column)."""
-    return len(DT) + 2 * j
-
-
-def dt_width(n_sub: int) -> int:
-    """Columns of the disturbance table for ``n_sub`` plant steps per controller sample."""
-    return dt_stage(int(n_sub))
-
-
-@njit(cache=True, nogil=True)
-def fill_disturbance_table(sigx, sigy, N, n_sub, dt, T, tab):
-    """Fill ``tab`` (float64[nx + ny, >= N, >= dt_width(n_sub)]) for the packed signals."""
-    nx = int(sigx[SIG.count])
-    ny = int(sigy[SIG.count])
-    hh = 0.5 * dt
-    for r in range(nx + ny):
-        if r < nx:
-            _, f, p = sinusoid(sigx, r)
-        else:
-            _, f, p = sinusoid(sigy, r - nx)
-        for k in range(N):
-            t = k * T
-            tab[r, k, DT.sin0] = np.sin(f * t + p)
-            tab[r, k, DT.cos0] = np.cos(f * t + p)
-            for j in range(n_sub):
-                tj = t + j * dt
-                tab[r, k, dt_stage(j)] = np.sin(f * (tj + hh) + p)
-                tab[r, k, dt_stage(j) + 1] = np.sin(f * (tj + dt) + p)
-
-
-def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np.ndarray:
-    """The disturbance table of one run (see :func:`fill_disturbance_table`)."""
-    tab = np.empty((int(sigx[SIG.count]) + int(sigy[SIG.count]), int(N), dt_width(n_sub)))
-    fill_disturbance_table(sigx, sigy, int(N), int(n_sub), float(dt), float(T), tab)
-    return tab
-
-
-@njit(cache=True, inline="always")
-def table_value(sig, tab, row0, k, col, t):
-    """signal_value(sig, t) with the sines read from ``tab[row0 + i, k, col]``."""
-    out = sig[SIG.offset] + sig[SIG.slope] * t
-    for i in range(int(sig[SIG.count])):
-        a, _, _ = sinusoid(sig, i)
-        out += a * tab[row0 + i, k, col]
-    return out
-
-
-@njit(cache=True, inline="always")
-def table_rate(sig, tab, row0, k):
-    """signal_rate(sig, t_k) with the cosines read from the table."""
-    out = sig[SIG.slope]
-    for i in range(int(sig[SIG.count])):
-        a, f, _ = sinusoid(sig, i)
-        out += a * f * tab[row0 + i, k, DT.cos0]
-    return out
 
 
 @njit(cache=True)
@@ -437,3 +293,11 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi
             m[M.status] = 1.0
             m[M.tfail] = (k + 1) * T
             return
+
+
+# rk4_step and the disturbance table's functions are the robot model's, re-exported here
+# for the kernel's callers (the batch engine, tests, examples/realtime_loop.py)
+__all__ = [
+    "DIVERGENCE_LIMIT", "DT", "M", "REC", "REC_COLUMNS", "SI", "SP", "closed_loop", "disturbance_table",
+    "dt_stage", "dt_width", "fill_disturbance_table", "rk4_step", "rk4_step_dist", "run_closed_loop",
+]  # fmt: skip
