@@ -33,6 +33,21 @@ def test_current_gains_match_closed_form(w_o, T):
     np.testing.assert_allclose(design_eso(w_o, T, "current").gain, expected, rtol=1e-9)
 
 
+@pytest.mark.parametrize("w_o, T", [(6.0, 1e-3), (20.0, 1e-2), (50.0, 5e-3)])
+def test_closed_form_eso_equals_the_generic_recursion(w_o, T):
+    # the paper's ESO is written out in closed form (paper_eso); the generic design (exact
+    # ZOH by expm, Ackermann in scaled coordinates) used for every other observer must
+    # give the same recursion
+    from wmr_adrc.observers.eso import _chain_gain_scaled, paper_eso, zoh_model
+
+    closed = paper_eso(w_o, T)
+    Ad, Bd = zoh_model(T, 3)
+    L = np.array([1.0, 1.0 / T, 1.0 / T**2]) * _chain_gain_scaled(3, math.exp(-w_o * T), current=True)
+    P = np.eye(3) - np.outer(L, [1.0, 0.0, 0.0])
+    for got, want in [(closed.P, P), (closed.q, L), (closed.Phi, Ad @ P), (closed.g_nu, Bd), (closed.g_y, Ad @ L)]:
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.max(np.abs(want)))
+
+
 @pytest.mark.parametrize("form", ["current", "predictive"])
 @pytest.mark.parametrize("w_o, T", [(6.0, 1e-3), (30.0, 1e-2)])
 def test_error_poles_at_exact_pole_map(form, w_o, T):

@@ -73,6 +73,12 @@ OUT_ZX, OUT_ZY = OUT.zx_pos, OUT.zy_pos  # first of 3 (position, velocity, tau) 
 LIMIT_MARGIN = 1.0 - 1.0e-12
 
 
+def tracking_gains(controller_bandwidth: float, damping: float) -> tuple[float, float]:
+    """(22): ``lambda_1 = gamma_c^2``, ``lambda_2 = 2 xi gamma_c`` (both poles of the error at
+    ``s^2 + lambda_2 s + lambda_1``, natural frequency gamma_c, damping xi)."""
+    return controller_bandwidth * controller_bandwidth, 2.0 * damping * controller_bandwidth  # (22)
+
+
 @njit(cache=True, inline="always")
 def fbtc_virtual(e, e_dot, acc_d, lam1, lam2):
     """(18)-(19)/(23): ``nu = alpha_d'' + lambda_2 e' + lambda_1 e``."""

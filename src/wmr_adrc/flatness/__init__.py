@@ -8,6 +8,7 @@ from wmr_adrc.flatness.transform import (
     decoupling_matrix,
     flat_to_state,
     regularised_speed,
+    speed_and_turn_rate,
     state_to_flat,
 )
 
@@ -19,5 +20,6 @@ __all__ = [
     "decoupling_matrix",
     "flat_to_state",
     "regularised_speed",
+    "speed_and_turn_rate",
     "state_to_flat",
 ]

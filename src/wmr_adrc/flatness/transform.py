@@ -38,13 +38,23 @@ def flat_to_state(xd, yd, xdd, ydd):
         undefined: ``w`` is returned as 0 and ``theta`` as atan2(0, 0) = 0 there.
     """
     xd, yd, xdd, ydd = (np.asarray(a, dtype=float) for a in (xd, yd, xdd, ydd))
-    v2 = xd * xd + yd * yd
-    v = np.sqrt(v2)  # (11)
+    v, w = speed_and_turn_rate(xd, yd, xdd, ydd)
     theta = np.arctan2(yd, xd)  # (10)
-    safe = np.where(v2 > 0, v2, 1.0)
-    w = np.where(v2 > 0, (xd * ydd - xdd * yd) / safe, 0.0)  # (12)
     dv = np.where(v > 0, (xd * xdd + yd * ydd) / np.where(v > 0, v, 1.0), 0.0)
     return {"theta": theta, "v": v, "w": w, "dv": dv}
+
+
+def speed_and_turn_rate(xd, yd, xdd, ydd):
+    """Speed v (11) and turn rate w (12) from the flat outputs' derivatives: ``(v, w)``.
+
+    The one implementation of (11)-(12) (the reference's flat state, the planner's
+    limits). Element-wise on arrays; where v = 0, w is undefined and returned as 0.
+    """
+    xd, yd, xdd, ydd = (np.asarray(a, dtype=float) for a in (xd, yd, xdd, ydd))
+    v2 = xd * xd + yd * yd
+    v = np.sqrt(v2)  # (11) v = sqrt(x'^2 + y'^2)
+    w = np.where(v2 > 0, (xd * ydd - xdd * yd) / np.where(v2 > 0, v2, 1.0), 0.0)  # (12) (x'y'' - x''y') / v^2
+    return v, w
 
 
 def state_to_flat(theta, v, w, dv):

@@ -106,8 +106,32 @@ def half_gain_poles(bandwidth: float, n: int = 3) -> np.ndarray:
     return bandwidth / (np.exp(1j * phi) - 1.0)
 
 
+def ackermann_gain(Ad: np.ndarray, H: np.ndarray, poles, unobservable: str | None = None) -> np.ndarray:
+    """Ackermann's formula: the gain L with ``eig(Ad - L H)`` at ``poles`` (complex, conjugate pairs).
+
+    The one observer-gain design of the package (this module's chain and the internal-model
+    observers of :mod:`~wmr_adrc.observers.extended`), run in time-scaled coordinates by its
+    callers. ``p(Ad) = prod (Ad - p_i I)`` is formed as a product: expanding it into powers
+    of Ad would cancel digits (beta ~ 1 at small T; 2e-4 relative for n = 5 at T = 1 ms).
+    ``unobservable``: the ConfigError message when the observability matrix is singular
+    (condition number beyond 1e12), followed by that number; None skips the check.
+    """
+    n = Ad.shape[0]
+    O = np.array([H @ np.linalg.matrix_power(Ad, i) for i in range(n)])
+    if unobservable is not None:
+        cond = np.linalg.cond(O)
+        if not np.isfinite(cond) or cond > 1e12:
+            raise ConfigError(unobservable.format(cond=cond))
+    pA = np.eye(n, dtype=complex)
+    for p in np.asarray(poles, dtype=complex):
+        pA = pA @ (Ad - p * np.eye(n))
+    en = np.zeros(n)
+    en[-1] = 1.0
+    return np.real(pA) @ np.linalg.solve(O, en)
+
+
 def _chain_gain_scaled(n: int, beta: float, current: bool, poles=None) -> np.ndarray:
-    """Ackermann gain in time-scaled coordinates ``z~_i = T^i z_i`` (T-free, well conditioned).
+    """Ackermann gain of the n-state chain in time-scaled coordinates ``z~_i = T^i z_i`` (T-free).
 
     Eigenvalues at ``poles`` (complex, conjugate pairs) if given, else all at ``beta``.
     """
@@ -115,16 +139,19 @@ def _chain_gain_scaled(n: int, beta: float, current: bool, poles=None) -> np.nda
     Ct = np.zeros(n)
     Ct[0] = 1.0
     H = Ct @ At if current else Ct  # current: eig((I - L C) Ad) = eig(Ad - L C Ad)
-    O = np.array([H @ np.linalg.matrix_power(At, i) for i in range(n)])
-    # p(At) = prod (At - p_i I), formed as a product: expanding it into powers of At
-    # cancels digits (beta ~ 1 at small T), 2e-4 relative for n = 5 at T = 1 ms
-    pA = np.eye(n, dtype=complex)
-    for p in np.full(n, beta) if poles is None else np.asarray(poles, dtype=complex):
-        pA = pA @ (At - p * np.eye(n))
-    pA = np.real(pA)
-    en = np.zeros(n)
-    en[-1] = 1.0
-    return pA @ np.linalg.solve(O, en)
+    return ackermann_gain(At, H, np.full(n, beta) if poles is None else poles)
+
+
+def current_gain_closed_form(beta: float, T: float) -> np.ndarray:
+    """The paper's three-state ESO, current form: its gain ``Lc`` in closed form.
+
+    All three eigenvalues of ``(I - Lc C) Ad`` at ``beta = exp(-w_o T)``, the image of the
+    continuous poles -w_o of (39)-(41) (Miklosovic, Radke and Gao; Herbst 2013).
+    """
+    l1 = 1.0 - beta**3  # corrects the position estimate (37)
+    l2 = 1.5 / T * (1.0 - beta) ** 2 * (1.0 + beta)  # the velocity (37)-(38)
+    l3 = (1.0 - beta) ** 3 / T**2  # the lumped disturbance tau (35)
+    return np.array([l1, l2, l3])
 
 
 @dataclass(frozen=True)
@@ -167,6 +194,24 @@ class DiscreteObserver:
         return np.linalg.eigvals(self.Phi)
 
 
+def paper_eso(bandwidth: float, T: float) -> DiscreteObserver:
+    """The paper's ESO (35)-(41) sampled in the current form, written out in closed form.
+
+    ``z = [alpha, alpha', tau]`` of one flat channel; the continuous poles -w_o of (39)-(41)
+    map to ``beta = exp(-w_o T)``. Prediction by the exact zero-order hold of (36), then
+    correction by the measured position y_k.
+    """
+    beta = math.exp(-bandwidth * T)
+    Ad = np.array([[1.0, T, 0.5 * T * T], [0.0, 1.0, T], [0.0, 0.0, 1.0]])  # exp(A T), A of (36)
+    Bd = np.array([0.5 * T * T, T, 0.0])  # int_0^T exp(A s) ds B, B of (36): nu enters alpha''
+    C = np.array([1.0, 0.0, 0.0])  # y = alpha (36)
+    Lc = current_gain_closed_form(beta, T)  # (39)-(41) mapped: eig((I - Lc C) Ad) = {beta}
+    P = np.eye(3) - np.outer(Lc, C)  # zhat_k = z_k + Lc (y_k - C z_k)   (37)-(38) corrected
+    tau_out = np.array([0.0, 0.0, 1.0])  # tau_hat = z_3 (35)
+    # z_{k+1} = Ad zhat_k + Bd nu_k = (Ad P) z_k + Bd nu_k + (Ad Lc) y_k   (37)-(38) predicted
+    return DiscreteObserver(P, Lc.copy(), Ad @ P, Bd, Ad @ Lc, tau_out, "current", float(bandwidth), T, Lc)
+
+
 def design_eso(
     bandwidth: float, sample_time: float, form: str = "current", n: int = 3, half_gain: bool = False
 ) -> DiscreteObserver:
@@ -205,6 +250,9 @@ def design_eso(
         L = continuous_gains(bandwidth, n) * (0.5 if half_gain else 1.0)
         Phi = I + T * (A - np.outer(L, C))
         return DiscreteObserver(I.copy(), np.zeros(n), Phi, T * B, T * L, tau_out, form, float(bandwidth), T, L)
+    if form == "current" and n == 3 and not half_gain:
+        return paper_eso(bandwidth, T)
+    # the generic recursion: predictive form, half gain, longer chains
     Ad, Bd = zoh_model(T, n)
     beta = math.exp(-bandwidth * T)
     D_inv = np.array([T ** (-i) for i in range(n)])  # z_i = T^-i z~_i
@@ -217,8 +265,11 @@ def design_eso(
     return DiscreteObserver(I.copy(), np.zeros(n), Phi, Bd, Lg, tau_out, form, float(bandwidth), T, Lg)
 
 
-def initial_state(obs: DiscreteObserver, position: float, velocity: float) -> np.ndarray:
+def initial_state(obs, position: float, velocity: float) -> np.ndarray:
     """Initial observer state: measured position, nominal velocity, zero disturbance.
+
+    ``obs``: anything with the observer's ``order`` (a :class:`DiscreteObserver`, or the
+    simulator's stacked arrays); the one initial state of every path.
 
     For the paper's default: ``velocity = v(0) cos(theta(0))`` (x) or ``sin`` (y).
     With y_0 equal to the position, the corrected estimate zhat_0 equals this state.

@@ -44,7 +44,10 @@ import numpy as np
 from scipy.linalg import expm
 
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.observers.eso import DiscreteObserver, _check_bandwidth, design_eso
+from wmr_adrc.observers.eso import DiscreteObserver, _check_bandwidth, ackermann_gain, design_eso
+
+_UNOBSERVABLE = ("observer.frequency: the disturbance model is not observable at this sample time "
+                 "(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?")
 
 #: ``[observer] kind`` values.
 OBSERVER_KINDS = ("leso", "gpi", "resonant")
@@ -105,24 +108,6 @@ def _scaled_zoh(degree: int, frequencies, T: float):
     return E[:n, :n], E[:n, n], Ds
 
 
-def _ackermann(Ad: np.ndarray, H: np.ndarray, beta: float) -> np.ndarray:
-    """Gain L with ``eig(Ad - L H) = {beta}`` (n-fold), H the (scaled) output row."""
-    n = Ad.shape[0]
-    O = np.array([H @ np.linalg.matrix_power(Ad, i) for i in range(n)])
-    cond = np.linalg.cond(O)
-    if not np.isfinite(cond) or cond > 1e12:
-        raise ConfigError(
-            f"observer.frequency: the disturbance model is not observable at this sample time "
-            f"(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?"
-        )
-    # p(Ad) = (Ad - beta I)^n as a product: the expanded sum of powers of Ad ~ I + O(T)
-    # would cancel most of its digits when beta is close to 1
-    pA = np.linalg.matrix_power(Ad - beta * np.eye(n), n)
-    en = np.zeros(n)
-    en[-1] = 1.0
-    return pA @ np.linalg.solve(O, en)
-
-
 def design_internal_model(bandwidth: float, sample_time: float, form: str = "current", degree: int = 0,
                           frequencies=()) -> DiscreteObserver:  # fmt: skip
     """Sampled internal-model ESO: exact ZOH of the model, all poles at exp(-w_o T).
@@ -157,7 +142,7 @@ def design_internal_model(bandwidth: float, sample_time: float, form: str = "cur
     e0 = np.zeros(n)
     e0[0] = 1.0
     current = form == "current"
-    Ls = _ackermann(Ads, e0 @ Ads if current else e0, math.exp(-bandwidth * T))
+    Ls = ackermann_gain(Ads, e0 @ Ads if current else e0, np.full(n, math.exp(-bandwidth * T)), _UNOBSERVABLE)
     # back to unscaled coordinates z = D^-1 z~
     Ad = Ads * Ds[None, :] / Ds[:, None]
     Bd = Bds / Ds

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wmr_adrc.controllers.laws import CONTROLLER_KINDS, CP, CS
+from wmr_adrc.controllers.laws import CONTROLLER_KINDS, CP, CS, tracking_gains
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import DiscreteObserver, initial_state
@@ -72,7 +72,7 @@ def controller_params(scenario, controller: str) -> np.ndarray:
     if controller not in CONTROLLER_KINDS:
         raise ConfigError(f"controllers: unknown controller {controller!r} (one of {', '.join(CONTROLLER_KINDS)})")
     g = scenario.gains
-    lam1, lam2 = g.lambdas  # (22)
+    lam1, lam2 = tracking_gains(g.controller_bandwidth, g.damping)  # (22)
     cp = np.zeros(len(CP))
     cp[CP.kind] = CONTROLLER_KINDS[controller]
     cp[CP.lam1] = lam1
@@ -128,23 +128,21 @@ def controller_state(ic: InitialCondition, obs: ObserverArrays) -> np.ndarray:
     z0 = len(CS)
     cs = np.zeros(z0 + 2 * n)
     cs[CS.v] = ic.v
-    cs[z0 : z0 + n] = initial_state_for(n, ic.x, ic.v * math.cos(ic.theta))
-    cs[z0 + n :] = initial_state_for(n, ic.y, ic.v * math.sin(ic.theta))
+    cs[z0 : z0 + n] = initial_state(obs, ic.x, ic.v * math.cos(ic.theta))
+    cs[z0 + n :] = initial_state(obs, ic.y, ic.v * math.sin(ic.theta))
     return cs
 
 
-def initial_state_for(n: int, position: float, velocity: float) -> np.ndarray:
-    z = np.zeros(n)
-    z[0] = position
-    z[1] = velocity
-    return z
+def reference_samples(scenario, order: int = 2) -> np.ndarray:
+    """Reference at every controller sample t_k = k T, shape (N, 2 (order + 1)).
 
-
-def reference_samples(scenario) -> np.ndarray:
-    """Reference at every controller sample, shape (N, 6): x_d, y_d, x_d', y_d', x_d'', y_d''."""
+    Row k: ``x_d, y_d, x_d', y_d', ...`` up to the ``order``-th derivative; order 2 is the
+    laws' layout REF (the simulator and the batch engine), order 3 the real-time
+    controller's table (it interpolates between samples by Taylor expansion).
+    """
     t = np.arange(scenario.n_samples) * scenario.sample_time
-    d = scenario.reference.derivatives(t, 2)  # (3, 2, N)
-    return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 6))
+    d = scenario.reference.derivatives(t, order)  # (order + 1, 2, N)
+    return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 2 * (order + 1)))
 
 
 def sim_params(scenario, ic: InitialCondition) -> tuple[np.ndarray, np.ndarray]:
