@@ -4,10 +4,12 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from _scenarios import catchup, paper, rest_to_rest
 from wmr_adrc.analysis import metrics_from_series
-from wmr_adrc.controllers.laws import CP, actuator_stage
+from wmr_adrc.controllers.laws import CP, actuator_stage, command_within_limits
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.simulation import simulate
 
@@ -23,21 +25,21 @@ def _cp(W=math.inf, A=math.inf, V=math.inf, Wb=math.inf, T=0.01):
 
 @pytest.mark.parametrize("u1, u2", [(0.3, -2.0), (-1e8, 1e8), (0.0, 0.0), (5e-324, -7.25)])
 def test_unlimited_stage_returns_its_input_bit_for_bit(u1, u2):
-    a, w, v_next = actuator_stage(_cp(), 0.4, 0.1, u1, u2)
+    a, w, v_next = actuator_stage(_cp(), 0.4, 0.4, 0.1, u1, u2)
     assert (a, w) == (u1, u2) and v_next == 0.4 + 0.01 * u1
 
 
 def test_stage_against_hand_computed_cases():
     # wheel speed: v = 0.5, W = 10 -> |w| <= (1 - 0.5) / 0.15; u1 must keep |v_next| + b|w| <= 1
-    a, w, vn = actuator_stage(_cp(W=10.0), 0.5, 0.0, 100.0, 100.0)
+    a, w, vn = actuator_stage(_cp(W=10.0), 0.5, 0.5, 0.0, 100.0, 100.0)
     assert w == pytest.approx(0.5 / B, rel=1e-9) and vn == pytest.approx(0.5, rel=1e-9)
     # rate: T|u1| + b|dw| <= r A T, request scaled along its direction: (1, 1) -> factor
     T, A = 0.01, 10.0
-    a, w, vn = actuator_stage(_cp(A=A, T=T), 0.0, 0.0, 1.0, 1.0)
+    a, w, vn = actuator_stage(_cp(A=A, T=T), 0.0, 0.0, 0.0, 1.0, 1.0)
     sc = R * A * T / (T * 1.0 + B * 1.0)
     assert a == pytest.approx(sc, rel=1e-9) and w == pytest.approx(sc, rel=1e-9)
     # v and w bounds
-    a, w, vn = actuator_stage(_cp(V=0.3, Wb=1.0), 0.25, 0.0, 100.0, -5.0)
+    a, w, vn = actuator_stage(_cp(V=0.3, Wb=1.0), 0.25, 0.25, 0.0, 100.0, -5.0)
     assert w == pytest.approx(-1.0, rel=1e-9) and vn == pytest.approx(0.3, rel=1e-9)
 
 
@@ -143,3 +145,105 @@ def test_actuator_section_round_trips():
     d = s.to_dict()
     assert d["actuator"] == {"max_wheel_speed": 12.0, "anti_windup": False}
     assert paper(**d) == s
+
+
+# ---- issue 11 items 3 and 4: what is sent steps by at most A T, and no limit is crossed by one ulp.
+# The commands are checked as a motor driver receives them: omega = (v +- b w) / r in Python
+# floats (the same IEEE operations as body_to_wheels and the real-time Command), with exact
+# comparisons, no tolerance.
+def _sent_ok(cp, v, w, v0, w0):
+    """(v, w) within every limit and its step from the previous command (v0, w0) <= A T, exactly."""
+    r, b, T = cp[CP.r], cp[CP.b], cp[CP.T]
+    W, AT = cp[CP.max_wheel], cp[CP.max_wacc] * T
+    wr, wl = (v + b * w) / r, (v - b * w) / r
+    wr0, wl0 = (v0 + b * w0) / r, (v0 - b * w0) / r
+    return (abs(wr) <= W and abs(wl) <= W and abs(v) <= cp[CP.max_v] and abs(w) <= cp[CP.max_w]
+            and abs(wr - wr0) <= AT and abs(wl - wl0) <= AT)  # fmt: skip
+
+
+def _drive(cp, v, requests):
+    """Run the stage over a request sequence from (v, w = 0); every command checked exactly."""
+    v_prev, w_prev = v, 0.0
+    for u1, u2 in requests:
+        a, w, v_next = actuator_stage(cp, v, v_prev, w_prev, u1, u2)
+        assert _sent_ok(cp, v, w, v_prev, w_prev), (v, w, v_prev, w_prev, u1, u2)
+        # the next sample's hold point (u1 = 0, w held) is feasible too
+        assert _sent_ok(cp, v_next, w, v, w)
+        v_prev, w_prev, v = v, w, v_next
+
+
+def test_top_wheel_speed_while_turning_stays_within_exactly():
+    # issue 11 item 4: at the wheel-speed limit, turning, omega_l came out 6.000000000000001
+    cp = _cp(W=6.0, A=40.0, T=0.001)
+    k = np.arange(4000)
+    requests = list(zip(np.full(k.size, 50.0), 3.0 * np.sin(0.01 * k)))  # full throttle, weaving
+    _drive(cp, R * 6.0 * 0.5, requests)
+    a, w, vn = actuator_stage(cp, 0.6, 0.6, 0.0, 10.0, 0.0)  # v = r W exactly: v / r rounds above W
+    assert (0.6 + B * w) / R <= 6.0 and (0.6 - B * w) / R <= 6.0
+
+
+def test_consecutive_wheel_commands_step_by_at_most_AT():
+    # issue 11 item 3: the ramp of v over the previous sample plus the new w step gave up to 2 A T
+    A, T = 20.0, 0.01
+    cp = _cp(W=30.0, A=A, T=T)
+    reqs = [(100.0, 0.0)] * 5 + [(100.0, 50.0), (-100.0, -50.0)] * 20  # accelerate, then jerk w both ways
+    v_prev, w_prev, v = 0.3, 0.0, 0.3
+    worst = 0.0
+    for u1, u2 in reqs:
+        a, w, v_next = actuator_stage(cp, v, v_prev, w_prev, u1, u2)
+        steps = [abs((v + s * B * w) / R - (v_prev + s * B * w_prev) / R) for s in (1.0, -1.0)]
+        worst = max(worst, *steps)
+        v_prev, w_prev, v = v, w, v_next
+    assert worst <= A * T
+    assert worst > 0.99 * A * T  # the budget is used, not wasted
+
+
+finite_or_inf = st.one_of(st.floats(0.05, 100.0), st.just(math.inf))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    W=st.floats(1.0, 100.0), A=finite_or_inf, V=finite_or_inf, Wb=finite_or_inf,
+    T=st.sampled_from([1e-3, 2e-3, 0.01, 0.05]), v0=st.floats(-1.0, 1.0),
+    requests=st.lists(st.tuples(st.floats(-1e9, 1e9), st.floats(-1e9, 1e9)), min_size=1, max_size=60),
+)  # fmt: skip
+def test_stage_property_every_command_within_limits_exactly(W, A, V, Wb, T, v0, requests):
+    cp = _cp(W=W, A=A, V=V, Wb=Wb, T=T)
+    v0 = math.copysign(min(abs(v0), V, R * W), v0)
+    assume(command_within_limits(cp, v0, 0.0))  # the start the setup accepts
+    _drive(cp, v0, requests)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    W=st.floats(1.0, 50.0), A=st.floats(1.0, 200.0), T=st.sampled_from([1e-3, 0.01]),
+    frac=st.floats(0.9, 1.0), requests=st.lists(st.tuples(st.floats(-50, 50), st.floats(-50, 50)), max_size=80),
+)  # fmt: skip
+def test_stage_property_near_the_limits(W, A, T, frac, requests):
+    # start at (or within one rounding of) top speed, where one ulp decides
+    cp = _cp(W=W, A=A, T=T)
+    v0 = R * W * frac
+    assume(command_within_limits(cp, v0, 0.0))
+    _drive(cp, v0, requests)
+
+
+@pytest.mark.parametrize("controller", ["fbtc", "fbadrc"])
+def test_simulated_wheel_commands_step_by_at_most_AT_exactly(controller):
+    lim = {"max_wheel_speed": 8.0, "max_wheel_accel": 20.0}
+    s = catchup(actuator=lim)
+    r = simulate(s, controller)
+    se, T = r.series, s.sample_time
+    assert r.metrics["status"] == "ok" and r.metrics["saturation_fraction"] > 0.05
+    for col in ("omega_r", "omega_l"):  # the commands as sent, by (2)-(3)
+        assert np.all(np.abs(se[col]) <= 8.0)
+        assert np.all(np.abs(np.diff(se[col])) <= 20.0 * T)
+
+
+def test_start_speed_that_rounds_above_the_wheel_limit_is_refused():
+    # r W = 0.1 * 6 = 0.6000000000000001 passes |v0| <= r W, but v0 / r = 6.000000000000001 > 6
+    s = catchup(actuator={"max_wheel_speed": 6.0}, initial={"x": -1.0, "y": 0.3, "theta_deg": 0.0, "v": 0.1 * 6.0})
+    with pytest.raises(ConfigError, match="initial.v"):
+        simulate(s, "fbadrc")
+    cp = _cp(W=6.0)
+    assert not command_within_limits(cp, 0.1 * 6.0, 0.0)
+    assert command_within_limits(cp, math.nextafter(0.1 * 6.0, 0.0), 0.0)

@@ -19,6 +19,7 @@ from numba import njit
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
 from wmr_adrc.layout import layout
 from wmr_adrc.observers.eso import observer_estimate, observer_update
+from wmr_adrc.robot.kinematics import body_to_wheels
 
 #: Controller kinds (the ``controllers`` list of a scenario) and their codes ``cp[CP.kind]``.
 KIND = layout("KIND", "fbtc fsmc fbadrc")
@@ -68,8 +69,8 @@ CP_B, CP_R, CP_T = CP.b, CP.r, CP.T
 OUT_U1, OUT_U2, OUT_V, OUT_VNEXT, OUT_SAT = OUT.u1, OUT.u2, OUT.v, OUT.v_next, OUT.saturated
 OUT_ZX, OUT_ZY = OUT.zx_pos, OUT.zy_pos  # first of 3 (position, velocity, tau) each
 
-#: relative margin by which the actuator stage stays inside its limits, so that
-#: rounding never puts a command a few ulp beyond a limit
+#: relative margin by which the actuator stage aims inside its limits (its exact checks
+#: then rarely have to correct a command)
 LIMIT_MARGIN = 1.0 - 1.0e-12
 
 
@@ -114,31 +115,77 @@ def _dot(a, ax, b):
 
 
 @njit(cache=True, inline="always")
-def actuator_stage(cp, v, w_prev, u1, u2):
+def command_within_limits(cp, v, w):
+    """The command ``(v, w)`` and its wheel speeds (2)-(3) within the magnitude limits, exactly.
+
+    ``|omega_r|, |omega_l| <= max_wheel_speed`` with ``omega = (v +- b w) / r`` computed
+    as :func:`wmr_adrc.robot.kinematics.body_to_wheels` (and the real-time ``Command``)
+    computes it, ``|v| <= max_v``, ``|w| <= max_w``: exact comparisons, no tolerance.
+    False for NaN. The real-time controller's ``reset(pose, v0, w0)`` refuses a start
+    command for which this is False.
+    """
+    wr, wl = body_to_wheels(v, w, cp[CP.r], cp[CP.b])  # (2)-(3)
+    W = cp[CP.max_wheel]
+    return abs(wr) <= W and abs(wl) <= W and abs(v) <= cp[CP.max_v] and abs(w) <= cp[CP.max_w]
+
+
+@njit(cache=True, inline="always")
+def step_within_limits(cp, v0, w0, v1, w1):
+    """Consecutive commands ``(v0, w0) -> (v1, w1)``: each wheel speed (2)-(3) steps by at most A T, exactly."""
+    r, b = cp[CP.r], cp[CP.b]
+    r0, l0 = body_to_wheels(v0, w0, r, b)
+    r1, l1 = body_to_wheels(v1, w1, r, b)
+    AT = cp[CP.max_wacc] * cp[CP.T]
+    return abs(r1 - r0) <= AT and abs(l1 - l0) <= AT
+
+
+#: shrink factors 1 - d tried, in order, when a command misses a limit by rounding; the
+#: last (d = 1) is the hold point, which is feasible by the stage's invariant
+_SHRINK = (1.0e-12, 1.0e-9, 1.0e-6, 1.0e-3, 0.5, 1.0)
+
+
+@njit(cache=True, inline="always")
+def actuator_stage(cp, v, v_prev, w_prev, u1, u2):
     """The one actuator stage of every controller: limit the requested ``(u1, u2)``.
 
-    Over a sample the robot gets ``w = u2`` (held) and a speed ramping from v to
-    ``v_next = v + T u1`` (13), i.e. wheel speeds (2)-(3) ``omega_{r,l} = (v +- b w) / r``
-    moving linearly. With ``W = max_wheel_speed``, ``A = max_wheel_accel``:
+    What is sent: at sample k the command ``(v_k, w_k)`` with ``v_k`` the speed at the
+    sample's start (the previous sample's ``v_next``) and ``w_k = u2``, held over the
+    sample, and the wheel speeds (2)-(3) ``omega_{r,l} = (v_k +- b w_k) / r`` of that
+    command; over the sample v ramps to ``v_next = v_k + T u1`` (13). With
+    ``W = max_wheel_speed``, ``A = max_wheel_accel``, the stage guarantees, in exact
+    floating-point comparisons:
 
-    1. rate: ``T |u1| + b |w - w_prev| <= r A T``, i.e. each wheel's speed changes by at
-       most ``A T`` per sample (the ramp of v over the sample plus the step of w at its
-       start; also ``|u1| / r <= A`` inside the sample). A request beyond it is scaled
-       back towards the hold point ``(u1, w) = (0, w_prev)`` along its own direction,
-       so neither input starves the other.
-    2. magnitude of w at the sample's start: ``|w| <= max_w``, ``|v| + b |w| <= r W``.
-    3. magnitude at its end: ``|v_next| <= max_v``, ``|v_next| + b |w| <= r W`` (both
-       wheels within W at both ends, hence all through the sample).
+    - ``|omega_r|, |omega_l| <= W``, ``|v| <= max_v``, ``|w| <= max_w`` for the command
+      sent (:func:`command_within_limits`);
+    - consecutive commands step by at most A T per wheel:
+      ``|omega_k - omega_{k-1}| <= A T`` (:func:`step_within_limits` from the previous
+      command ``(v_prev, w_prev)``); the step is the ramp of v over the previous sample
+      plus the new w step, ``|v_k - v_{k-1}| + b |w_k - w_{k-1}| <= r A T``;
+    - the hold point of the next sample (``u1 = 0``, w held) satisfies both, so the next
+      sample always has a feasible command (the invariant the stage starts from: the
+      start command ``(v0, w0)`` must satisfy :func:`command_within_limits`).
 
-    Steps 2-3 only move w towards w_prev and u1 towards 0 (the hold point satisfies
-    them whenever the previous command came from this stage), so the rate bound still
-    holds. Limits are ``inf`` when absent, and then every clamp returns its input
-    unchanged, bit for bit. Returns ``(u1, u2, v_next)`` applied.
+    How: 1. the request is scaled back towards the hold point ``(u1, w) = (0, w_prev)``
+    along its own direction until ``T |u1| + b |w - w_prev| <= r A T`` (so the next
+    sample keeps the budget for the w step asked now: neither input starves the other);
+    2. the w step is cut to the budget left by the ramp just done,
+    ``b |w - w_prev| <= r A T - |v - v_prev|``, and w to ``|w| <= max_w``,
+    ``|v| + b |w| <= r W``; 3. u1 so that ``|v_next| <= max_v``,
+    ``|v_next| + b |w| <= r W``. Those steps run with a relative margin (LIMIT_MARGIN);
+    then the command and the next hold point are checked exactly and, in the rare case
+    rounding still crosses a limit, w (then u1) is moved towards the hold point by the
+    factors of ``_SHRINK`` (the last one is the hold point itself).
+
+    Limits are ``inf`` when absent, and then the request is returned unchanged, bit for
+    bit (so is a non-finite request: the callers detect it). Returns
+    ``(u1, u2, v_next)`` applied.
     """
     b = cp[CP.b]
     T = cp[CP.T]
     if min(min(cp[CP.max_wheel], cp[CP.max_wacc]), min(cp[CP.max_v], cp[CP.max_w])) == np.inf:
         return u1, u2, v + T * u1  # unlimited: skip the arithmetic (same result, bit for bit)
+    if not (np.isfinite(u1) and np.isfinite(u2)):
+        return u1, u2, v + T * u1
     rW = cp[CP.r] * cp[CP.max_wheel]
     rAT = cp[CP.r] * cp[CP.max_wacc] * T * LIMIT_MARGIN
     dw = u2 - w_prev
@@ -149,28 +196,43 @@ def actuator_stage(cp, v, w_prev, u1, u2):
         sc = rAT / need
         a = u1 * sc
         w = w_prev + dw * sc
+    budget = max(rAT - abs(v - v_prev), 0.0) / b  # 2. this command's step carries the last ramp
+    w = min(max(w, w_prev - budget), w_prev + budget)
     m_w = min(max((rW - abs(v)) / b * LIMIT_MARGIN, 0.0), cp[CP.max_w] * LIMIT_MARGIN)
-    w = min(max(w, -m_w), m_w)  # 2.
+    w = min(max(w, -m_w), m_w)
+    if not (command_within_limits(cp, v, w) and step_within_limits(cp, v_prev, w_prev, v, w)):
+        dw = w - w_prev
+        for d in _SHRINK:  # rounding crossed a limit: towards the hold point (feasible)
+            w = w_prev + dw * (1.0 - d)
+            if command_within_limits(cp, v, w) and step_within_limits(cp, v_prev, w_prev, v, w):
+                break
     v_max = max(min(cp[CP.max_v], rW - b * abs(w)) * LIMIT_MARGIN, 0.0)
     a = min(max(a, (-v_max - v) / T), (v_max - v) / T)  # 3.
     v_next = min(max(v + T * a, -v_max), v_max)  # (13) v' = u1 over the sample (u1 held)
+    if not (command_within_limits(cp, v_next, w) and step_within_limits(cp, v, w, v_next, w)):
+        a0 = a
+        for d in _SHRINK:  # the next hold point must be feasible: u1 towards 0 (v_next = v)
+            a = a0 * (1.0 - d)
+            v_next = v + T * a
+            if command_within_limits(cp, v_next, w) and step_within_limits(cp, v, w, v_next, w):
+                break
     return a, w, v_next
 
 
 @njit(cache=True, inline="always")
-def controller_step(cp, cs, mx, my, mth, ref, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
+def controller_step(cp, cs, mx, my, mth, ref, v_prev, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
                     out):  # fmt: skip
     """One controller sample: measurement -> (u1, u2), state update. Returns nothing.
 
     :func:`controller_step_cs` with the measured heading's cos and sin computed here.
     """
-    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy,
-                       obs_tau, zh, work, out)  # fmt: skip
+    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, v_prev, w_prev, obs_P, obs_q, obs_Phi, obs_gnu,
+                       obs_gy, obs_tau, zh, work, out)  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def controller_step_cs(cp, cs, mx, my, c, s, ref, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
-                       out):  # fmt: skip
+def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh,
+                       work, out):  # fmt: skip
     """One controller sample from the measured position and ``c, s`` = cos, sin of the measured heading.
 
     Parameters
@@ -180,9 +242,9 @@ def controller_step_cs(cp, cs, mx, my, c, s, ref, w_prev, obs_P, obs_q, obs_Phi,
     mx, my : float          measured position [m]
     c, s : float            cos and sin of the measured heading
     ref : float64[6]        ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` at this sample (layout REF)
-    w_prev : float          the turn rate w of the previous command (the actuator stage's
-                            rate limit starts from it): before the first sample w0, the
-                            turn rate already applied (0 from rest; bumpless start)
+    v_prev, w_prev : float  the previous command (v, w) as sent (the actuator stage's rate
+                            limit starts from it): before the first sample (v0, w0), the
+                            command already applied (w0 = 0 from rest; bumpless start)
     obs_* : observer recursion matrices stacked per axis, shapes (2, n, n) / (2, n)
     zh, work : float64[n]   scratch
     out : float64[len(OUT)] ``u1, u2, nu1, nu2`` (nu actually applied, B_r u), ``v`` used
@@ -228,7 +290,7 @@ def controller_step_cs(cp, cs, mx, my, c, s, ref, w_prev, obs_P, obs_q, obs_Phi,
     # (16)/(23)/(47)/(59): u = B_r^-1 nu, regularised near v = 0
     u1r, u2r = decouple_cs(c, s, v, nu1, nu2, cp[CP.v_min], int(cp[CP.singularity]))
     # the one actuator stage: wheel-speed, wheel-acceleration, v and w limits
-    u1, u2, v_next = actuator_stage(cp, v, w_prev, u1r, u2r)
+    u1, u2, v_next = actuator_stage(cp, v, v_prev, w_prev, u1r, u2r)
     # the flat accelerations the applied input really commands in the nominal model (14);
     # equal to nu wherever |v| >= v_min and no limit is active. The ESO is fed these,
     # not the request, so it does not wind up.

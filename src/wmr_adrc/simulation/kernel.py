@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wmr_adrc.controllers.laws import CP, OUT, REF, controller_step_cs
+from wmr_adrc.controllers.laws import CP, CS, OUT, REF, controller_step_cs
 from wmr_adrc.layout import layout
 from wmr_adrc.robot.kinematics import body_to_wheels, flat_acceleration_cs
 from wmr_adrc.robot.plant import rk4_step, rk4_step_dist
@@ -163,7 +163,9 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi
     for i in range(len(M)):
         m[i] = 0.0
     v_prev = 0.0
-    w_prev = 0.0  # the previous command's w: the robot starts with w = 0
+    # the previous command (v, w) as sent: before the first sample, the start (v0, w = 0)
+    v_cmd = cs[CS.v]
+    w_prev = 0.0
     for k in range(N):
         t = k * T
         # ---- measurement: the pose taken at sample j = a multiple of mdiv, used delay samples later
@@ -194,8 +196,8 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi
             c_m = np.cos(mth)
             s_m = np.sin(mth)
         rk = ref[k]
-        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh,
-                           work, out)  # fmt: skip
+        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, v_cmd, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau,
+                           zh, work, out)  # fmt: skip
         u1 = out[OUT.u1]
         u2 = out[OUT.u2]
         if not (np.isfinite(u1) and np.isfinite(u2)):
@@ -206,7 +208,8 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi
         ey = rk[REF.y] - y
         e2 = ex * ex + ey * ey
         e = np.sqrt(e2)
-        wr, wl = body_to_wheels(v, u2, r, b)  # (2)-(3)
+        v_cmd = out[OUT.v]  # the command sent: (v_cmd, u2) and its wheel speeds (2)-(3)
+        wr, wl = body_to_wheels(v_cmd, u2, r, b)
         # true lumped disturbance (33): actual flat acceleration minus applied nu
         dxr = table_rate(sigx, dtab, 0, k)  # signal_rate(sigx, t)
         dyr = table_rate(sigy, dtab, ny0, k)

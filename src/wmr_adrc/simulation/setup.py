@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wmr_adrc.controllers.laws import CONTROLLER_KINDS, CP, CS, tracking_gains
+from wmr_adrc.controllers.laws import CONTROLLER_KINDS, CP, CS, command_within_limits, tracking_gains
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import DiscreteObserver, initial_state
@@ -96,12 +96,20 @@ def controller_params(scenario, controller: str) -> np.ndarray:
 
 
 def check_start_speed(scenario, v0: float, key: str = "initial.v") -> None:
-    """Refuse a start speed the actuator limits cannot hold (|v0| <= max_v, r max_wheel_speed)."""
+    """Refuse a start speed the actuator limits cannot hold (|v0| <= max_v, r max_wheel_speed).
+
+    Exact: the start command ``(v0, w = 0)`` must pass
+    :func:`~wmr_adrc.controllers.laws.command_within_limits` (a v0 whose v0 / r rounds
+    above max_wheel_speed is refused), the actuator stage's starting invariant.
+    """
     a = scenario.actuator
+    if command_within_limits(controller_params(scenario, "fbtc"), float(v0), 0.0):
+        return
     bound = min(math.inf if a.max_v is None else a.max_v,
                 math.inf if a.max_wheel_speed is None else a.max_wheel_speed * scenario.robot.wheel_radius)
-    if abs(v0) > bound:
-        raise ConfigError(f"{key}: start speed |v| = {abs(v0):g} m/s exceeds the actuator limit {bound:g} m/s")
+    raise ConfigError(f"{key}: start speed |v| = {abs(v0):.17g} m/s exceeds the actuator limit {bound:.17g} m/s"
+                      if abs(v0) <= bound else
+                      f"{key}: start speed |v| = {abs(v0):g} m/s exceeds the actuator limit {bound:g} m/s")
 
 
 def sensor_noise(scenario) -> np.ndarray:
