@@ -67,7 +67,7 @@ def run_many(SP, SI, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, nois
     for i in range(SP.shape[0]):
         o = obs_id[i]
         K.run_closed_loop(SP[i], SI[i], CP[i], CS[i].copy(), REF[ref_id[i]], SIGX[i], SIGY[i], DTAB[dtab_id[i]],
-                          NOISE[noise_id[i], : noise_rows[i]], OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o],
+                          NOISE[noise_id[i], : noise_rows[i]], (OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o]),
                           rec, M[i])  # fmt: skip
 
 
@@ -132,7 +132,7 @@ def _record_run(var, c: int, decimate: int) -> dict:
     rec = np.zeros((N, len(K.REC)))
     m = np.zeros(len(K.M))
     K.run_closed_loop(var.sp, var.si, var.cps[c], var.cs.copy(), var.ref, var.sigx, var.sigy, var.dtab, var.noise,
-                      *var.obs.as_tuple(), rec, m)  # fmt: skip
+                      var.obs.as_tuple(), rec, m)  # fmt: skip
     n = int(m[K.M.ndone])
     return {col: rec[:n:decimate, i].copy() for i, col in enumerate(K.REC_COLUMNS)}
 

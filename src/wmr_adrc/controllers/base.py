@@ -84,7 +84,7 @@ class TrackingController:
         mx, my, mth = (float(a) for a in measurement)
         self._ref[:] = reference
         controller_step(self.cp, self.cs, mx, my, mth, self._ref, self._out[OUT_V], self._out[OUT_U2],
-                        *self.obs.as_tuple(), self._zh, self._work, self._out)  # fmt: skip
+                        self.obs.as_tuple(), self._zh, self._work, self._out)  # fmt: skip
         return float(self._out[OUT_U1]), float(self._out[OUT_U2])
 
     @property

@@ -220,19 +220,16 @@ def actuator_stage(cp, v, v_prev, w_prev, u1, u2):
 
 
 @njit(cache=True, inline="always")
-def controller_step(cp, cs, mx, my, mth, ref, v_prev, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work,
-                    out):  # fmt: skip
+def controller_step(cp, cs, mx, my, mth, ref, v_prev, w_prev, obs, zh, work, out):
     """One controller sample: measurement -> (u1, u2), state update. Returns nothing.
 
     :func:`controller_step_cs` with the measured heading's cos and sin computed here.
     """
-    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, v_prev, w_prev, obs_P, obs_q, obs_Phi, obs_gnu,
-                       obs_gy, obs_tau, zh, work, out)  # fmt: skip
+    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, v_prev, w_prev, obs, zh, work, out)
 
 
 @njit(cache=True, inline="always")
-def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh,
-                       work, out):  # fmt: skip
+def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out):
     """One controller sample from the measured position and ``c, s`` = cos, sin of the measured heading.
 
     Parameters
@@ -245,7 +242,9 @@ def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs_P, obs_q, 
     v_prev, w_prev : float  the previous command (v, w) as sent (the actuator stage's rate
                             limit starts from it): before the first sample (v0, w0), the
                             command already applied (w0 = 0 from rest; bumpless start)
-    obs_* : observer recursion matrices stacked per axis, shapes (2, n, n) / (2, n)
+    obs : tuple ``(P, q, Phi, g_nu, g_y, tau_out)``, the observer recursion of
+                            :mod:`wmr_adrc.observers.eso` stacked per axis, shapes
+                            (2, n, n) / (2, n) (``ObserverArrays.as_tuple()``)
     zh, work : float64[n]   scratch
     out : float64[len(OUT)] ``u1, u2, nu1, nu2`` (nu actually applied, B_r u), ``v`` used
                             over this sample, ``v`` at the next sample, and the ESO
@@ -261,6 +260,7 @@ def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs_P, obs_q, 
     lam1 = cp[CP.lam1]
     lam2 = cp[CP.lam2]
     v = cs[CS.v]
+    obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau = obs
     n = obs_P.shape[1]
     # The ESO (37)-(38) runs for every controller: FBADRC feeds back its estimates, for
     # FBTC and FSMC it is a passive monitor of the lumped disturbance. Running it

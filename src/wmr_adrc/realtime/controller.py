@@ -201,7 +201,7 @@ def rt_update(buf, table, t, mx, my, mth):
         for i in range(OUT_SIZE):
             back[ncs + i] = out[i]
         reference_at(table, cp[CP_T], t, ref)
-        controller_step(cp, cs, mx, my, mth, ref, out[OUT_V], out[OUT_U2], P, q, Phi, gnu, gy, tau, zh, work, out)
+        controller_step(cp, cs, mx, my, mth, ref, out[OUT_V], out[OUT_U2], (P, q, Phi, gnu, gy, tau), zh, work, out)
         ok = np.isfinite(out[OUT_U1]) and np.isfinite(out[OUT_U2]) and np.isfinite(out[OUT_V])
         for i in range(ncs):
             ok = ok and np.isfinite(cs[i])

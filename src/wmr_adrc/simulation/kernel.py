@@ -96,8 +96,7 @@ del _f
 
 
 @njit(cache=True)
-def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau,
-                    rec, m):  # fmt: skip
+def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs, rec, m):
     """Simulate one run. Fills the metric accumulators ``m`` (float64[len(M)]).
 
     Parameters
@@ -110,17 +109,17 @@ def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs_P, obs_q, 
     sigx, sigy : packed disturbance signals (see :mod:`wmr_adrc.robot.signals`)
     dtab : float64[nx + ny, >= N, >= dt_width(n_sub)]  their disturbance table
     noise : float64[N or 0, 3]  measurement noise [m, m, rad] per sample (none if 0 rows)
-    obs_* : observer recursion (see :func:`controller_step`)
+    obs : the observer recursion tuple (see :func:`~wmr_adrc.controllers.laws.controller_step`)
     rec : float64[N or 0, len(REC)]  time series, written when it has N rows
     """
-    n = obs_P.shape[1]
+    n = obs[0].shape[1]
     N = si[SI.n_samples]
     # branch-free on arrays in the loop: it reads row k * ni of nz (a zero row when noise-free)
     nz = noise if noise.shape[0] >= N else np.zeros((1, 3))
     # ring buffer of measured poses, long enough for delay + hold
     n_hist = si[SI.delay] + max(1, si[SI.mdiv])
-    closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec, m,
-                np.empty(n), np.empty(n), np.zeros(len(OUT)), np.zeros((n_hist, 3)))  # fmt: skip
+    closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, np.empty(n), np.empty(n), np.zeros(len(OUT)),
+                np.zeros((n_hist, 3)))  # fmt: skip
 
 
 # The loop of run_closed_loop, compiled without the runtime's reference counting
@@ -130,8 +129,7 @@ def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs_P, obs_q, 
 # more than half the step). error_model="numpy" drops the ZeroDivisionError branches
 # (no divisor in the loop can be 0: v_min > 0). Neither changes a single number.
 @njit(cache=True, _nrt=False, error_model="numpy")
-def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, rec, m,
-                zh, work, out, hist):  # fmt: skip
+def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, zh, work, out, hist):
     """The loop of :func:`run_closed_loop`.
 
     ``nz``: the noise rows (N, 3), or one zero row when noise-free; scratch ``zh, work``
@@ -196,8 +194,7 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs_P, obs_q, obs_Phi
             c_m = np.cos(mth)
             s_m = np.sin(mth)
         rk = ref[k]
-        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, v_cmd, w_prev, obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau,
-                           zh, work, out)  # fmt: skip
+        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, v_cmd, w_prev, obs, zh, work, out)
         u1 = out[OUT.u1]
         u2 = out[OUT.u2]
         if not (np.isfinite(u1) and np.isfinite(u2)):

@@ -200,8 +200,7 @@ class RunArrays:
 
     def kernel_args(self, rec: np.ndarray, m: np.ndarray):
         return (self.sp, self.si, self.cp, self.cs.copy(), self.ref, self.sigx, self.sigy, self.dtab, self.noise,
-                *self.obs.as_tuple(),
-                rec, m)  # fmt: skip
+                self.obs.as_tuple(), rec, m)
 
 
 def run_arrays(scenario, controller: str, *, ref: np.ndarray | None = None) -> RunArrays:
