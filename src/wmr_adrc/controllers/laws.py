@@ -18,7 +18,7 @@ from numba import njit
 
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
 from wmr_adrc.layout import layout
-from wmr_adrc.observers.eso import observer_estimate, observer_update
+from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
 from wmr_adrc.robot.kinematics import body_to_wheels
 
 #: Controller kinds (the ``controllers`` list of a scenario) and their codes ``cp[CP.kind]``.
@@ -107,9 +107,9 @@ def fbadrc_virtual(e_hat, e_dot_hat, acc_d, lam1, lam2, tau_hat):
 
 
 @njit(cache=True, inline="always")
-def _dot(a, ax, b):
+def _dot(a, ax, b, n):
     acc = 0.0
-    for i in range(b.shape[0]):
+    for i in range(n):
         acc += a[ax, i] * b[i]
     return acc
 
@@ -256,20 +256,28 @@ def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     integrator and the ESO see the limited command (anti-windup), unless
     ``cp[CP.eso_req]`` asks to feed the ESO the requested one (comparison only).
     """
+    if obs[0].shape[1] == 3:  # the paper's ESO: a literal order, so its loops unroll
+        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, 3)
+    else:
+        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, obs[0].shape[1])
+
+
+@njit(cache=True, inline="always")
+def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, n):
+    """The body of :func:`controller_step_cs` for an observer of n states."""
     kind = int(cp[CP.kind])
     lam1 = cp[CP.lam1]
     lam2 = cp[CP.lam2]
     v = cs[CS.v]
     obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau = obs
-    n = obs_P.shape[1]
     # The ESO (37)-(38) runs for every controller: FBADRC feeds back its estimates, for
     # FBTC and FSMC it is a passive monitor of the lumped disturbance. Running it
     # unconditionally also keeps this compiled hot path free of array-handling branches.
     z0 = len(CS)
-    observer_estimate(obs_P, obs_q, 0, cs, z0, mx, zh)
-    px, vx, tx = zh[0], zh[1], _dot(obs_tau, 0, zh)
-    observer_estimate(obs_P, obs_q, 1, cs, z0 + n, my, zh)
-    py, vy, ty = zh[0], zh[1], _dot(obs_tau, 1, zh)
+    observer_estimate_n(obs_P, obs_q, 0, cs, z0, mx, zh, n)
+    px, vx, tx = zh[0], zh[1], _dot(obs_tau, 0, zh, n)
+    observer_estimate_n(obs_P, obs_q, 1, cs, z0 + n, my, zh, n)
+    py, vy, ty = zh[0], zh[1], _dot(obs_tau, 1, zh, n)
     if kind == KIND.fbadrc:
         # FBADRC (45)-(47): only the measured position enters the feedback, through the ESO
         nu1 = fbadrc_virtual(ref[REF.x] - px, ref[REF.xd] - vx, ref[REF.xdd], lam1, lam2, tx)  # (45)
@@ -297,8 +305,8 @@ def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     a1, a2 = apply_decoupling_cs(c, s, v, u1, u2)
     if cp[CP.eso_req] != 0.0:
         a1, a2 = apply_decoupling_cs(c, s, v, u1r, u2r)
-    observer_update(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work)
-    observer_update(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work)
+    observer_update_n(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work, n)
+    observer_update_n(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work, n)
     out[OUT.zx_pos] = px
     out[OUT.zx_vel] = vx
     out[OUT.tau_hat_x] = tx

@@ -286,9 +286,14 @@ def observer_estimate(P, q, ax, z, off, y, out):
     """``out = P[ax] z + q[ax] y`` with ``z = state[off : off + n]``: the estimate at this sample.
 
     ``P``, ``q`` are stacked per channel (axis 0); indexing in place avoids array views
-    in the compiled hot loop.
+    in the compiled hot loop. n is ``out``'s length (see :func:`observer_estimate_n`).
     """
-    n = out.shape[0]
+    observer_estimate_n(P, q, ax, z, off, y, out, out.shape[0])
+
+
+@njit(cache=True, inline="always")
+def observer_estimate_n(P, q, ax, z, off, y, out, n):
+    """:func:`observer_estimate` for n states; a literal n (the paper's 3) lets the compiler unroll it."""
     for i in range(n):
         acc = q[ax, i] * y
         for j in range(n):
@@ -298,8 +303,13 @@ def observer_estimate(P, q, ax, z, off, y, out):
 
 @njit(cache=True, inline="always")
 def observer_update(Phi, g_nu, g_y, ax, z, off, nu, y, work):
-    """``z <- Phi[ax] z + g_nu[ax] nu + g_y[ax] y`` in place on ``z[off : off + n]``."""
-    n = work.shape[0]
+    """``z <- Phi[ax] z + g_nu[ax] nu + g_y[ax] y`` in place on ``z[off : off + n]``, n = len(work)."""
+    observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, work.shape[0])
+
+
+@njit(cache=True, inline="always")
+def observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, n):
+    """:func:`observer_update` for n states; a literal n lets the compiler unroll it."""
     for i in range(n):
         acc = g_nu[ax, i] * nu + g_y[ax, i] * y
         for j in range(n):

@@ -155,6 +155,7 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, zh, work
     mdiv = max(1, si[SI.mdiv])
     n_hist = delay + mdiv
     ni = 1 if nz.shape[0] >= N else 0
+    perfect = delay == 0 and mdiv == 1 and ni == 0  # no delay, a measurement every sample, no noise
     wslot = 0  # ring slot written at this sample (k mod n_hist)
     rslot = 0  # ring slot of the measurement in use
     phase = 0  # samples since that measurement was taken, mod mdiv
@@ -167,23 +168,28 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, zh, work
     for k in range(N):
         t = k * T
         # ---- measurement: the pose taken at sample j = a multiple of mdiv, used delay samples later
-        hist[wslot, 0] = x + nz[k * ni, 0]
-        hist[wslot, 1] = y + nz[k * ni, 1]
-        hist[wslot, 2] = th + nz[k * ni, 2]
-        if k >= delay:
-            if phase == 0:  # a new measurement, taken at sample k - delay, arrives
-                rslot = wslot - delay
-                if rslot < 0:
-                    rslot += n_hist
-            phase += 1
-            if phase == mdiv:
-                phase = 0
-        wslot += 1
-        if wslot == n_hist:
-            wslot = 0
-        mx = hist[rslot, 0]
-        my = hist[rslot, 1]
-        mth = hist[rslot, 2]
+        if perfect:  # the common case pays nothing for the sensor model: the true pose
+            mx = x
+            my = y
+            mth = th
+        else:
+            hist[wslot, 0] = x + nz[k * ni, 0]
+            hist[wslot, 1] = y + nz[k * ni, 1]
+            hist[wslot, 2] = th + nz[k * ni, 2]
+            if k >= delay:
+                if phase == 0:  # a new measurement, taken at sample k - delay, arrives
+                    rslot = wslot - delay
+                    if rslot < 0:
+                        rslot += n_hist
+                phase += 1
+                if phase == mdiv:
+                    phase = 0
+            wslot += 1
+            if wslot == n_hist:
+                wslot = 0
+            mx = hist[rslot, 0]
+            my = hist[rslot, 1]
+            mth = hist[rslot, 2]
         # ---- controller sample (a perfect sensor measures the true heading: reuse its cos, sin)
         cth = np.cos(th)
         sth = np.sin(th)
