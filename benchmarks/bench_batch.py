@@ -12,6 +12,13 @@ x, y ~ N(1, 0.2) m) with one controller through the whole study pipeline
 chunks), then the single-run simulator ``simulate(scenario, controller, record=False)``
 looped in Python over the first ``--loop`` of the same variants, and prints controller
 steps per second, wall time, peak memory (max RSS of this process) and the ratio.
+
+Then (issue 12) the pipeline side by side with a small hand-fused numba kernel of the
+same closed loop (:func:`hand_fused`: the same variants, reference rows, plant, RK4, wind,
+current-form ESO and FBADRC, the rmse_after accumulator only; no layouts, no generic
+observer, no actuator stage, no sensor model), both on ``--workers`` threads, alternated
+``--rounds`` times (A B A B): it prints each one's steps/s, cores kept busy (process CPU
+time / wall) and steps per CPU-second, and the ratios pipeline / hand-fused (medians).
 """
 
 from __future__ import annotations
@@ -22,6 +29,9 @@ import resource
 import sys
 import tempfile
 import time
+
+import numpy as np
+from numba import njit
 
 from wmr_adrc.batch import run_study, study_from_table
 from wmr_adrc.batch.engine import _run_packed
@@ -48,6 +58,96 @@ def study_table(n: int, controller: str, duration: float, seed: int) -> dict:
     }
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def hand_fused(V, ref, N, T, lam1, lam2, l1, l2, l3, v_min, wind_off, wind_f, after, out):
+    """The paper's FBADRC closed loop written by hand, one run per row of V, rmse_after into out.
+
+    ``V[i] = [mu_t, mu_s, mu_w, wind amplitude x, wind amplitude y, x0, y0, theta0, v0]``;
+    dt = T (one RK4 step per sample, as in the paper scenario); the wind
+    ``offset + a sin(f t)`` on each axis, its sines computed once per stage time.
+    """
+    hT = 0.5 * T
+    for i in range(V.shape[0]):
+        mt, ms, mw, ax, ay, x, y, th, v = V[i]
+        zx0, zx1, zx2 = x, v * np.cos(th), 0.0  # ESO start: measured position, nominal velocity
+        zy0, zy1, zy2 = y, v * np.sin(th), 0.0
+        sse = 0.0
+        for k in range(N):
+            t = k * T
+            c, s = np.cos(th), np.sin(th)
+            # current-form ESO: correct with the measured position
+            ex_, ey_ = x - zx0, y - zy0
+            px, vx, tx = zx0 + l1 * ex_, zx1 + l2 * ex_, zx2 + l3 * ex_
+            py, vy, ty = zy0 + l1 * ey_, zy1 + l2 * ey_, zy2 + l3 * ey_
+            r = ref[k]
+            nu1 = r[4] + lam2 * (r[2] - vx) + lam1 * (r[0] - px) - tx
+            nu2 = r[5] + lam2 * (r[3] - vy) + lam1 * (r[1] - py) - ty
+            vr = v if v > v_min else (v_min if v >= 0.0 else (v if v < -v_min else -v_min))
+            u1 = c * nu1 + s * nu2
+            u2 = (-s * nu1 + c * nu2) / vr
+            a1, a2 = c * u1 - v * s * u2, s * u1 + v * c * u2
+            # ESO prediction: exact ZOH of the chain
+            zx0, zx1, zx2 = px + T * vx + 0.5 * T * T * (tx + a1), vx + T * (tx + a1), tx
+            zy0, zy1, zy2 = py + T * vy + 0.5 * T * T * (ty + a2), vy + T * (ty + a2), ty
+            e2 = (r[0] - x) ** 2 + (r[1] - y) ** 2
+            if k >= after:
+                sse += e2
+            if k == N - 1:
+                break
+            # RK4 of (24)+(13), inputs held, wind inline
+            s0, sm, s1 = np.sin(wind_f * t), np.sin(wind_f * (t + hT)), np.sin(wind_f * (t + T))
+            d0x, dmx, d1x = wind_off + ax * s0, wind_off + ax * sm, wind_off + ax * s1
+            d0y, dmy, d1y = wind_off + ay * s0, wind_off + ay * sm, wind_off + ay * s1
+            a = 1.0 + mt
+            k1x, k1y, k1t = a * v * c + ms * v * s + d0x, a * v * s - ms * v * c + d0y, u2 + mw * v
+            th2, v2 = th + hT * k1t, v + hT * u1
+            c2, s2 = np.cos(th2), np.sin(th2)
+            k2x, k2y, k2t = a * v2 * c2 + ms * v2 * s2 + dmx, a * v2 * s2 - ms * v2 * c2 + dmy, u2 + mw * v2
+            th3, v3 = th + hT * k2t, v + hT * u1
+            c3, s3 = np.cos(th3), np.sin(th3)
+            k3x, k3y, k3t = a * v3 * c3 + ms * v3 * s3 + dmx, a * v3 * s3 - ms * v3 * c3 + dmy, u2 + mw * v3
+            th4, v4 = th + T * k3t, v + T * u1
+            c4, s4 = np.cos(th4), np.sin(th4)
+            k4x, k4y, k4t = a * v4 * c4 + ms * v4 * s4 + d1x, a * v4 * s4 - ms * v4 * c4 + d1y, u2 + mw * v4
+            x += T / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            y += T / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            th += T / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+            v += T * u1
+        out[i] = np.sqrt(sse / max(1, N - after))
+
+
+def _fused_inputs(study):
+    """The hand-fused kernel's arrays for the study's variants (paper base, bench_batch's params)."""
+    from wmr_adrc.simulation.setup import initial_condition, metrics_start, reference_samples
+
+    base = scenario_from_dict(study.base)
+    ic = initial_condition(base)
+    vals = study.variant_values(range(study.n_variants))
+    V = np.array([[sl, sl, sl, w, w, x0, y0, ic.theta, ic.v] for sl, w, x0, y0 in vals])
+    g = base.gains
+    beta = np.exp(-g.observer_bandwidth * base.sample_time)
+    T = base.sample_time
+    lg = (1 - beta**3, 1.5 / T * (1 - beta) ** 2 * (1 + beta), (1 - beta) ** 3 / T**2)
+    wind = base.disturbance_x
+    return dict(V=V, ref=reference_samples(base), N=base.n_samples, T=T, lam1=g.controller_bandwidth**2,
+                lam2=2 * g.damping * g.controller_bandwidth, l1=lg[0], l2=lg[1], l3=lg[2], v_min=g.v_min,
+                wind_off=wind.offset, wind_f=wind.sinusoids[0][1], after=metrics_start(base))  # fmt: skip
+
+
+def _run_fused(inp: dict, workers: int) -> tuple[float, float, np.ndarray]:
+    """(wall, process CPU) of the hand-fused kernel over all variants on ``workers`` threads."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    V = inp["V"]
+    out = np.zeros(V.shape[0])
+    rest = {k: v for k, v in inp.items() if k != "V"}
+    parts = [p for p in np.array_split(np.arange(V.shape[0]), 8 * workers) if p.size]
+    t0, c0 = time.perf_counter(), time.process_time()
+    with ThreadPoolExecutor(workers) as ex:
+        list(ex.map(lambda ix: hand_fused(V[ix[0]: ix[-1] + 1], out=out[ix[0]: ix[-1] + 1], **rest), parts))
+    return time.perf_counter() - t0, time.process_time() - c0, out
+
+
 def _cpu(fn) -> float:
     t = time.thread_time()
     fn()
@@ -66,6 +166,7 @@ def main(argv=None) -> int:
     ap.add_argument("--loop", type=int, default=200, help="variants for the single-run Python loop")
     ap.add_argument("--duration", type=float, default=10.0, help="scenario duration [s] (paper: 10)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rounds", type=int, default=2, help="pipeline / hand-fused alternations (A B A B)")
     args = ap.parse_args(argv)
 
     load0 = os.getloadavg()[0]
@@ -116,6 +217,29 @@ def main(argv=None) -> int:
           f"{steps / study.n_runs / best / 1e6:.2f} M controller steps/s, variant building {build * 1e3:.3f} ms; "
           f"on {workers} idle cores: ~{study.n_runs * (best + build) / workers:.1f} s")  # fmt: skip
     print(f"ratio batch / loop: {per_run * study.n_runs / wall:.1f}x   (same rmse_after bit for bit: {same})")
+
+    # side by side with the hand-fused kernel of the same loop, A B A B
+    inp = _fused_inputs(study)
+    small = dict(inp, V=inp["V"][:4])
+    _run_fused(small, 1)  # compile / load
+    pipe, fused = [], []
+    for _ in range(args.rounds):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = run_study(study, os.path.join(tmp, "ab"), workers=args.workers, progress=None, figures=False)
+            pipe.append((time.perf_counter() - t0, time.process_time() - c0))
+        w, c, rm = _run_fused(inp, workers)
+        fused.append((w, c))
+    ours = np.array(res.table.column("rmse_after").to_pylist(), dtype=float)
+    agree = float(np.max(np.abs(ours - rm) / np.maximum(ours, 1e-12)))
+    med = lambda xs, j: float(np.median([x[j] for x in xs]))  # noqa: E731
+    print(f"pipeline vs hand-fused kernel of the same loop ({workers} threads, medians of {args.rounds} A B rounds; "
+          f"load average now {os.getloadavg()[0]:.2f}):")  # fmt: skip
+    for name, xs in (("pipeline", pipe), ("hand-fused", fused)):
+        print(f"  {name:<10} {steps / med(xs, 0) / 1e6:6.2f} M steps/s   {med(xs, 1) / med(xs, 0):.2f} cores busy   "
+              f"{steps / med(xs, 1) / 1e6:6.2f} M steps per CPU-second")  # fmt: skip
+    print(f"  ratio pipeline / hand-fused: throughput {med(fused, 0) / med(pipe, 0):.2f}, "
+          f"per CPU-second {med(fused, 1) / med(pipe, 1):.2f}   (rmse_after agree to {agree:.1e} rel.)")  # fmt: skip
     return 0 if same else 1
 
 

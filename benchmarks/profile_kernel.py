@@ -31,7 +31,7 @@ from numba import njit
 
 from wmr_adrc.controllers.laws import CP, OUT, REF, actuator_stage, fbadrc_virtual
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
-from wmr_adrc.observers.eso import observer_estimate, observer_update
+from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
 from wmr_adrc.robot.kinematics import body_to_wheels, flat_acceleration_cs
 from wmr_adrc.robot.plant import rk4_step_dist
 from wmr_adrc.robot.signals import DT, SIG, dt_stage, table_rate, table_value
@@ -96,16 +96,16 @@ def stage_disturbance(sigx, sigy, dtab, N, n_sub, T, dt):
 @njit(cache=True, nogil=True)
 def stage_observer(obs, cs, zh, work, N):
     P, q, Phi, gnu, gy, tau = obs
-    n = P.shape[1]
+    n = 3  # literal, as the kernel runs the paper's ESO (controllers.laws._controller_sample)
     acc = 0.0
     for _ in range(N):
         y = 0.1 + 1e-9 * acc
-        observer_estimate(P, q, 0, cs, 1, y, zh)
+        observer_estimate_n(P, q, 0, cs, 1, y, zh, n)
         acc += zh[0] + zh[1] + tau[0, 2] * zh[2]
-        observer_estimate(P, q, 1, cs, 1 + n, y, zh)
+        observer_estimate_n(P, q, 1, cs, 1 + n, y, zh, n)
         acc += zh[0] + zh[1] + tau[1, 2] * zh[2]
-        observer_update(Phi, gnu, gy, 0, cs, 1, 0.1, y, work)
-        observer_update(Phi, gnu, gy, 1, cs, 1 + n, 0.1, y, work)
+        observer_update_n(Phi, gnu, gy, 0, cs, 1, 0.1, y, work, n)
+        observer_update_n(Phi, gnu, gy, 1, cs, 1 + n, 0.1, y, work, n)
     return acc
 
 

@@ -143,7 +143,8 @@ class VariantBuilder:
             else:
                 scn = scenario_from_dict(d, self.base_dir, reference=self._base_ref)
             ic = initial_condition(scn)
-            check_start_speed(scn, ic.v)
+            cps = [controller_params(scn, c) for c in self.controllers]
+            check_start_speed(scn, ic.v, cp=cps[0] if cps else None)
         except WmrAdrcError as exc:
             return str(exc).splitlines()[0]
         if own_ref:
@@ -173,7 +174,7 @@ class VariantBuilder:
             sp=sp,
             si=si,
             cs=controller_state(ic, obs),
-            cps=[controller_params(scn, c) for c in self.controllers],
+            cps=cps,
             ref_key=ref_key,
             ref=ref,
             sigx=sigx,

@@ -95,15 +95,16 @@ def controller_params(scenario, controller: str) -> np.ndarray:
     return cp
 
 
-def check_start_speed(scenario, v0: float, key: str = "initial.v") -> None:
+def check_start_speed(scenario, v0: float, key: str = "initial.v", cp: np.ndarray | None = None) -> None:
     """Refuse a start speed the actuator limits cannot hold (|v0| <= max_v, r max_wheel_speed).
 
     Exact: the start command ``(v0, w = 0)`` must pass
     :func:`~wmr_adrc.controllers.laws.command_within_limits` (a v0 whose v0 / r rounds
-    above max_wheel_speed is refused), the actuator stage's starting invariant.
+    above max_wheel_speed is refused), the actuator stage's starting invariant. ``cp``: the
+    scenario's controller parameters if already built (any controller: the limits are shared).
     """
     a = scenario.actuator
-    if command_within_limits(controller_params(scenario, "fbtc"), float(v0), 0.0):
+    if command_within_limits(controller_params(scenario, "fbtc") if cp is None else cp, float(v0), 0.0):
         return
     bound = min(math.inf if a.max_v is None else a.max_v,
                 math.inf if a.max_wheel_speed is None else a.max_wheel_speed * scenario.robot.wheel_radius)
