@@ -8,10 +8,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from _scenarios import catchup, paper, rest_to_rest
-from wmr_adrc.analysis import metrics_from_series
 from wmr_adrc.controllers.laws import CP, actuator_stage, command_within_limits
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.simulation import simulate
+from wmr_adrc.simulation.metrics import metrics_from_series
 
 R, B = 0.1, 0.15
 

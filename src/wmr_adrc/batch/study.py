@@ -54,11 +54,11 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario.io import BUILTIN, read_toml, scenario_from_dict
 from wmr_adrc.settings import scenario_to_dict
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS
 from wmr_adrc.validation import number
 
 BUILTIN_STUDIES = ("paper-robustness",)
@@ -121,7 +121,9 @@ def touches_reference(keys) -> bool:
 
 def base_scenario(base: dict, base_dir, scenario=None):
     """The validated Scenario of a base dict, built once per process (``scenario``: register this one)."""
-    key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir))
+    # a code-built reference (no table in ``base``): only this very object is it
+    own = id(scenario) if "reference" not in base and scenario is not None else 0
+    key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir), own)
     with BUILD_LOCK:
         s = _BASES.get(key)
         if s is None:

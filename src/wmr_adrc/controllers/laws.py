@@ -14,10 +14,9 @@ observer states (FBADRC only; unused otherwise).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
-from wmr_adrc.layout import layout
+from wmr_adrc.jit import layout, njit
 from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
 from wmr_adrc.robot.kinematics import body_to_wheels
 

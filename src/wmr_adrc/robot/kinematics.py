@@ -12,8 +12,8 @@ angular [rad/s], right wheel first.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from wmr_adrc.jit import njit
 from wmr_adrc.robot.plant import plant_rhs
 
 

@@ -11,8 +11,8 @@ usually has them.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from wmr_adrc.jit import njit
 from wmr_adrc.robot.signals import signal_value
 
 

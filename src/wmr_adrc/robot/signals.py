@@ -14,10 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.layout import layout
+from wmr_adrc.jit import layout, njit
 
 #: Header of a packed signal, then ``count`` sinusoids of layout SIN.
 SIG = layout("SIG", "offset slope count")

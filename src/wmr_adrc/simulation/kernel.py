@@ -28,10 +28,9 @@ reference counting.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.controllers.laws import CP, CS, OUT, REF, controller_step_cs
-from wmr_adrc.layout import layout
+from wmr_adrc.jit import layout, njit
 from wmr_adrc.robot.kinematics import body_to_wheels, flat_acceleration_cs
 from wmr_adrc.robot.plant import rk4_step, rk4_step_dist
 from wmr_adrc.robot.signals import (
