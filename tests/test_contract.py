@@ -19,7 +19,8 @@ LIMITS = [{}, {"max_wheel_speed": 12.0, "max_wheel_accel": 60.0, "max_v": 1.0, "
 @pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
 def test_contract(controller, kind, form, limits):
     obs = {"kind": kind, "form": form} | ({"frequency": 4.0} if kind == "resonant" else {})
-    check_controller(paper(duration=1.0, metrics={"after": 0.5}, observer=obs, actuator=limits), controller, samples=300)
+    s = paper(duration=1.0, metrics={"after": 0.5}, observer=obs, actuator=limits)
+    check_controller(s, controller, samples=300)
 
 
 def test_checker_catches_a_broken_controller(monkeypatch):

@@ -9,6 +9,13 @@ the package's sources in each cache directory it uses: when the sources differ f
 stamp, the directory's cached kernels are dropped before anything loads them.
 
 Nothing global changes: no environment variable, no numba setting.
+
+The packed arrays the kernels take are declared here too, once each, as named layouts
+(:func:`layout`): a list of field names whose indices numba reads as compile-time
+constants, so ``rec[k, REC.omega_r]`` compiles to the literal index (checked: the LLVM
+of a store through a layout field is a store at a constant offset, as with a
+module-level int) and costs nothing against literal numbers, unlike a numpy structured
+dtype (1.0 us against 0.7 us a call, issue 9).
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import hashlib
 import os
 import sys
 import tempfile
+from collections import namedtuple
 from pathlib import Path
 
 import numba
@@ -98,3 +106,26 @@ def njit(*args, **kwargs):
     if args:
         raise TypeError("wmr_adrc.jit.njit takes keyword options only (no signatures)")
     return decorate
+
+
+def layout(name: str, fields: str) -> tuple:
+    """A layout: the named tuple ``(0, 1, ..., n-1)`` whose field names are ``fields``.
+
+    Parameters
+    ----------
+    name : str
+        Type name (shows in reprs and numba's typing errors).
+    fields : str
+        The field names, whitespace-separated, in array order (``#`` starts a comment to
+        the end of its line, so a declaration can say what each field holds).
+
+    Examples
+    --------
+    >>> P = layout("P", "dt n_sub  # plant steps per sample")
+    >>> P.n_sub, len(P), P._fields
+    (1, 2, ('dt', 'n_sub'))
+    """
+    names = [w for line in fields.splitlines() for w in line.split("#", 1)[0].split()]
+    if len(set(names)) != len(names):
+        raise ValueError(f"layout {name}: duplicate field names in {names}")
+    return namedtuple(name, names)(*range(len(names)))

@@ -102,6 +102,7 @@ class Variant:
     """The kernel arrays of one variant (all controllers share everything but ``cp``)."""
 
     sp: np.ndarray
+    si: np.ndarray
     cs: np.ndarray
     cps: list
     ref_key: object
@@ -142,7 +143,8 @@ class VariantBuilder:
             else:
                 scn = scenario_from_dict(d, self.base_dir, reference=self._base_ref)
             ic = initial_condition(scn)
-            check_start_speed(scn, ic.v)
+            cps = [controller_params(scn, c) for c in self.controllers]
+            check_start_speed(scn, ic.v, cp=cps[0] if cps else None)
         except WmrAdrcError as exc:
             return str(exc).splitlines()[0]
         if own_ref:
@@ -167,10 +169,12 @@ class VariantBuilder:
         noisy = sn.noise_xy != 0.0 or sn.noise_theta_deg != 0.0
         noise_key = (sn.noise_xy, sn.noise_theta_deg, sn.seed, scn.n_samples) if noisy else 0
         noise = self._noise.get_or(noise_key, lambda: sensor_noise(scn))
+        sp, si = sim_params(scn, ic)
         return Variant(
-            sp=sim_params(scn, ic),
+            sp=sp,
+            si=si,
             cs=controller_state(ic, obs),
-            cps=[controller_params(scn, c) for c in self.controllers],
+            cps=cps,
             ref_key=ref_key,
             ref=ref,
             sigx=sigx,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.controllers.laws import OUT_SIZE, OUT_V
+from wmr_adrc.controllers.laws import OUT, OUT_SIZE
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.engine import PhysicsModel
@@ -85,7 +85,7 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
     n = obs.order
     zh, work = np.zeros(n), np.zeros(n)
     out = np.zeros(OUT_SIZE)
-    out[OUT_V] = ic.v  # v0, and w0 = 0 applied before the first sample (the robot starts straight)
+    out[OUT.v] = ic.v  # v0, and w0 = 0 applied before the first sample (the robot starts straight)
     pi, floor = np.zeros(2), np.zeros(2)
     pp = pm.pp.copy()
     arrays = pm.loop_arrays()

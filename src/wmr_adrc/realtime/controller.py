@@ -69,24 +69,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from wmr_adrc.controllers.laws import (
-    CP_B,
-    CP_MAX_WACC,
-    CP_MAX_WHEEL,
-    CP_R,
-    CP_SIZE,
-    CP_T,
-    LIMIT_MARGIN,
-    OUT_SAT,
-    OUT_SIZE,
-    OUT_U1,
-    OUT_U2,
-    OUT_V,
-    OUT_VNEXT,
-    OUT_ZX,
-    OUT_ZY,
-    controller_step,
-)
+from wmr_adrc.controllers.laws import CP, CP_SIZE, LIMIT_MARGIN, OUT, OUT_SIZE, command_within_limits, controller_step
 from wmr_adrc.errors import (
     ConfigError,
     MeasurementShapeError,
@@ -258,15 +241,15 @@ def reference_at(table, T, t, out):
 
 @njit(cache=True, inline="always")
 def _result(code, held, cp, out, flags):
-    v = out[OUT_V]
-    w = out[OUT_U2]
-    r = cp[CP_R]
-    b = cp[CP_B]
-    W = cp[CP_MAX_WHEEL]  # inf without a limit: the clamp then returns its input bit for bit
+    v = out[OUT.v]
+    w = out[OUT.u2]
+    r = cp[CP.r]
+    b = cp[CP.b]
+    W = cp[CP.max_wheel]  # inf without a limit: the clamp then returns its input bit for bit
     # (2)-(3) wheel speeds, clamped so that rounding in (v +- b w) / r never crosses W by an ulp
     om_r = min(max((v + b * w) / r, -W), W)
     om_l = min(max((v - b * w) / r, -W), W)
-    return (float(code), held, v, w, om_r, om_l, out[OUT_U1], out[OUT_VNEXT], out[OUT_SAT], float(flags))
+    return (float(code), held, v, w, om_r, om_l, out[OUT.u1], out[OUT.v_next], out[OUT.saturated], float(flags))
 
 
 @njit(cache=True)
@@ -312,7 +295,7 @@ def rt_update(buf, table, t, mx, my, mth):
     if st[ST_READY] == 0.0:
         return _result(RC_NOT_READY, 0.0, cp, out, 0)
     hold = st[ST_HOLD] != 0.0
-    T = cp[CP_T]
+    T = cp[CP.T]
     t_prev = st[ST_TPREV]
     code = RC_OK
     flags = 0
@@ -347,11 +330,11 @@ def rt_update(buf, table, t, mx, my, mth):
         for i in range(OUT_SIZE):
             back[ncs + i] = out[i]
         reference_at(table, T, t, ref)
-        controller_step(cp, cs, mx, my, mth, ref, P, q, Phi, gnu, gy, tau, zh, work, out)
-        ok = np.isfinite(out[OUT_U1]) and np.isfinite(out[OUT_U2]) and np.isfinite(out[OUT_V])
+        controller_step(cp, cs, mx, my, mth, ref, out[OUT.v], out[OUT.u2], (P, q, Phi, gnu, gy, tau), zh, work, out)
+        ok = np.isfinite(out[OUT.u1]) and np.isfinite(out[OUT.u2]) and np.isfinite(out[OUT.v])
         for i in range(ncs):
             ok = ok and np.isfinite(cs[i])
-        for i in range(OUT_ZX, OUT_ZY + 3):
+        for i in range(OUT.zx_pos, OUT.zy_pos + 3):
             ok = ok and np.isfinite(out[i])
         if ok:
             st[ST_TPREV] = t
@@ -382,7 +365,7 @@ def rt_update(buf, table, t, mx, my, mth):
     st[ST_RUN] += 1.0
     st[ST_HELD] += 1.0
     v = cs[0]
-    w = out[OUT_U2]
+    w = out[OUT.u2]
     u1 = 0.0
     elapsed = st[ST_RUN] * T
     if st[ST_TGOOD] > -np.inf:  # -inf until the first good sample after reset
@@ -392,7 +375,7 @@ def rt_update(buf, table, t, mx, my, mth):
         # at most A T: (1 - k) (|v| + b |w|) / r <= A T  (the actuator stage's rate bound)
         st[ST_STOP] = 1.0
         flags |= FLAG_STOPPING
-        m = (abs(v) + cp[CP_B] * abs(w)) / cp[CP_R]
+        m = (abs(v) + cp[CP.b] * abs(w)) / cp[CP.r]
         k = 0.0
         if m > 0.0:
             k = max(0.0, 1.0 - st[ST_STOP_ACC] * T * LIMIT_MARGIN / m)
@@ -407,11 +390,11 @@ def rt_update(buf, table, t, mx, my, mth):
         a1, a2 = apply_decoupling_cs(c, s, v, u1, w)
         observer_update(Phi, gnu, gy, 0, cs, 1, a1, cs[1], work)
         observer_update(Phi, gnu, gy, 1, cs, 1 + n, a2, cs[1 + n], work)
-    out[OUT_V] = v
-    out[OUT_VNEXT] = cs[0]
-    out[OUT_U1] = u1
-    out[OUT_U2] = w
-    out[OUT_SAT] = 0.0
+    out[OUT.v] = v
+    out[OUT.v_next] = cs[0]
+    out[OUT.u1] = u1
+    out[OUT.u2] = w
+    out[OUT.saturated] = 0.0
     return _result(code, 1.0, cp, out, flags)
 
 
@@ -546,7 +529,8 @@ class RealtimeController:
         elif isinstance(settings, ControllerSettings):
             horizon = settings.reference.duration
         else:
-            raise ConfigError(f"settings: must be a wmr_adrc.ControllerSettings or Scenario, got {type(settings).__name__}")
+            name = type(settings).__name__
+            raise ConfigError(f"settings: must be a wmr_adrc.ControllerSettings or Scenario, got {name}")
         scenario = settings
         if on_bad_input not in BAD_INPUT_POLICIES:
             raise ConfigError(f"on_bad_input: must be one of {', '.join(BAD_INPUT_POLICIES)}, got {on_bad_input!r}")
@@ -572,7 +556,7 @@ class RealtimeController:
         st[ST_MAX_GAP] = max_gap
         st[ST_RATE_TOL] = rate_tolerance
         st[ST_GATE] = gate
-        st[ST_STOP_ACC] = min(stop_acc, cp[CP_MAX_WACC])  # inf (an immediate stop) when neither is set
+        st[ST_STOP_ACC] = min(stop_acc, cp[CP.max_wacc])  # inf (an immediate stop) when neither is set
         arrays = {"cp": cp, "cs": np.zeros(1 + 2 * n), "zh": np.zeros(n), "work": np.zeros(n),
                   "out": np.zeros(OUT_SIZE), "st": st, "back": np.zeros(1 + 2 * n + OUT_SIZE), "ref": np.zeros(6)}
         arrays.update(zip(("P", "q", "Phi", "gnu", "gy", "tau"), (a.ravel() for a in self.obs.as_tuple())))
@@ -612,24 +596,17 @@ class RealtimeController:
             raise NonFiniteMeasurementError("reset: pose, v0 and w0 must be finite and |value| < 1e6")
         check_start_speed(self.settings, v0, "reset: v0")
         a = self.settings.actuator
-        r, b = self.settings.robot.wheel_radius, self.settings.robot.half_track
         if a.max_w is not None and abs(w0) > a.max_w:
             raise ConfigError(f"reset: w0: |w0| = {abs(w0):g} rad/s exceeds actuator.max_w = {a.max_w:g}")
-        if a.max_wheel_speed is not None:
-            W = a.max_wheel_speed
-            if abs(v0) / r > W:  # the wheel speed of v0 alone, as rounded (v0 / r may round above W)
-                raise ConfigError(f"reset: v0: |v0| / r = {abs(v0) / r!r} rad/s exceeds "
-                                  f"actuator.max_wheel_speed = {W!r}")  # fmt: skip
-            worst = max(abs((v0 + b * w0) / r), abs((v0 - b * w0) / r))  # as Command computes them
-            if worst > W:
-                raise ConfigError(f"reset: w0: wheel speed {worst!r} rad/s at (v0, w0) exceeds "
-                                  f"actuator.max_wheel_speed = {W!r}")  # fmt: skip
+        if not command_within_limits(self._view["cp"], v0, w0):  # the stage's own exact check
+            raise ConfigError(f"reset: w0: the wheel speeds of (v0, w0) = ({v0!r}, {w0!r}) exceed "
+                              f"actuator.max_wheel_speed = {a.max_wheel_speed!r}")  # fmt: skip
         V = self._view
         self._init_state(x, y, th, v0)
         V["out"][:] = 0.0
-        V["out"][OUT_V] = v0
-        V["out"][OUT_VNEXT] = v0
-        V["out"][OUT_U2] = w0
+        V["out"][OUT.v] = v0
+        V["out"][OUT.v_next] = v0
+        V["out"][OUT.u2] = w0
         st = V["st"]
         st[ST_HELD] = 0.0
         st[ST_OFFRATE] = 0.0
@@ -706,7 +683,7 @@ class RealtimeController:
     def estimates(self) -> np.ndarray:
         """ESO estimates of the last sample, shape (2, 3): per axis (position, velocity, tau)."""
         out = self._view["out"]
-        return np.array([out[OUT_ZX : OUT_ZX + 3], out[OUT_ZY : OUT_ZY + 3]])
+        return np.array([out[OUT.zx_pos : OUT.zx_pos + 3], out[OUT.zy_pos : OUT.zy_pos + 3]])
 
     @property
     def speed(self) -> float:
