@@ -62,10 +62,11 @@ REF = layout("REF", "x y xd yd xdd ydd")
 #: then the n observer states of each channel from index ``len(CS)`` (x) and ``len(CS) + n`` (y).
 CS = layout("CS", "v")
 
-# Names kept for modules outside this package's kernel scope (realtime/controller.py),
+# Names kept for modules outside the kernel's scope (realtime/controller.py, physics/loop.py),
 # derived from the one declaration above.
-CP_B, CP_R, CP_T = CP.b, CP.r, CP.T
+CP_B, CP_R, CP_T, CP_MAX_WHEEL, CP_MAX_WACC = CP.b, CP.r, CP.T, CP.max_wheel, CP.max_wacc
 OUT_U1, OUT_U2, OUT_V, OUT_VNEXT, OUT_SAT = OUT.u1, OUT.u2, OUT.v, OUT.v_next, OUT.saturated
+OUT_NU1, OUT_NU2 = OUT.nu1, OUT.nu2
 OUT_ZX, OUT_ZY = OUT.zx_pos, OUT.zy_pos  # first of 3 (position, velocity, tau) each
 
 #: relative margin by which the actuator stage aims inside its limits (its exact checks

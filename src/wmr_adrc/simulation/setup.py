@@ -106,11 +106,11 @@ def check_start_speed(scenario, v0: float, key: str = "initial.v", cp: np.ndarra
     a = scenario.actuator
     if command_within_limits(controller_params(scenario, "fbtc") if cp is None else cp, float(v0), 0.0):
         return
-    bound = min(math.inf if a.max_v is None else a.max_v,
-                math.inf if a.max_wheel_speed is None else a.max_wheel_speed * scenario.robot.wheel_radius)
-    raise ConfigError(f"{key}: start speed |v| = {abs(v0):.17g} m/s exceeds the actuator limit {bound:.17g} m/s"
-                      if abs(v0) <= bound else
-                      f"{key}: start speed |v| = {abs(v0):g} m/s exceeds the actuator limit {bound:g} m/s")
+    if a.max_v is not None and abs(v0) > a.max_v:
+        raise ConfigError(f"{key}: start speed |v| = {abs(v0):g} m/s exceeds actuator.max_v = {a.max_v:g} m/s")
+    r = scenario.robot.wheel_radius
+    raise ConfigError(f"{key}: start speed |v| = {abs(v0):g} m/s: its wheel speed |v| / r = {abs(v0) / r!r} rad/s "
+                      f"exceeds actuator.max_wheel_speed = {a.max_wheel_speed!r}")  # fmt: skip
 
 
 def sensor_noise(scenario) -> np.ndarray:
