@@ -176,7 +176,7 @@ def main(argv=None) -> int:
 UNITS = {"wall_s": "s", "msteps_per_s": "M/s", "cores_busy": "cores", "peak_mb": "MB", "loop_ms_per_run": "ms",
          "ratio_loop": "x", "kernel_ms_per_run_one_core": "ms", "msteps_per_cpu_s": "M/s",
          "fused_msteps_per_s": "M/s", "fused_cores_busy": "cores", "fused_msteps_per_cpu_s": "M/s",
-         "ratio_fused": "x", "ratio_fused_cpu": "x"}  # fmt: skip
+         "ratio_fused": "x", "ratio_fused_cpu": "x", "ratio_fused_one_core": "x"}  # fmt: skip
 
 
 def measure(args) -> dict:
@@ -242,9 +242,16 @@ def measure(args) -> dict:
               f"{steps / c_ / 1e6:6.2f} M steps per CPU-second")  # fmt: skip
     print(f"  ratio pipeline / hand-fused: throughput {fwall / wall:.2f}, per CPU-second {fcpu / cpu:.2f}   "
           f"(rmse_after agree to {agree:.1e} relative)")  # fmt: skip
+    # per core, free of the machine's other load: both on the same 50 variants, one thread, best of 5
+    n50 = len(chunk)
+    rest = {k: v for k, v in inp.items() if k != "V"}
+    V50, o50 = np.ascontiguousarray(inp["V"][:n50]), np.zeros(n50)
+    fbest = min(_cpu(lambda: hand_fused(V50, out=o50, **rest)) for _ in range(5)) / n50  # on this thread
+    print(f"  per core (one thread, best of 5, thread CPU time): kernel {best * 1e3:.3f} ms/run, hand-fused "
+          f"{fbest * 1e3:.3f} ms/run: ratio pipeline kernel / hand-fused {fbest / best:.2f}")  # fmt: skip
     return {"msteps_per_cpu_s": steps / cpu / 1e6, "fused_msteps_per_s": steps / fwall / 1e6,
             "fused_cores_busy": fcpu / fwall, "fused_msteps_per_cpu_s": steps / fcpu / 1e6,
-            "ratio_fused": fwall / wall, "ratio_fused_cpu": fcpu / cpu,
+            "ratio_fused": fwall / wall, "ratio_fused_cpu": fcpu / cpu, "ratio_fused_one_core": fbest / best,
             "variants": args.variants, "runs": study.n_runs, "wall_s": wall, "msteps_per_s": steps / wall / 1e6,
             "cores_busy": cpu / wall, "peak_mb": mem, "loop_ms_per_run": per_run * 1e3,
             "ratio_loop": per_run * study.n_runs / wall, "kernel_ms_per_run_one_core": best * 1e3,
