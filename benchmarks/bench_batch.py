@@ -12,14 +12,14 @@ x, y ~ N(1, 0.2) m) with one controller through the whole study pipeline
 chunks), then the single-run simulator ``simulate(scenario, controller, record=False)``
 looped in Python over the first ``--loop`` of the same variants, and prints controller
 steps per second, wall time, peak memory (max RSS of this process) and the ratio.
-``--repeats R`` runs it all R times (medians and spread); ``--json PATH`` writes them.
+Then (issue 12) the pipeline beside a small hand-fused numba kernel of the same closed
+loop (:func:`hand_fused`: the same variants, reference rows, plant, RK4, wind, current-form
+ESO and FBADRC, the rmse_after accumulator only; no layouts, no generic observer, no
+actuator stage, no sensor model) on the same threads, right after it: each one's steps/s,
+cores kept busy (process CPU time / wall), steps per CPU-second, and the ratios
+pipeline / hand-fused; ``--repeats`` alternates them (A B A B).
 
-Then (issue 12) the pipeline side by side with a small hand-fused numba kernel of the
-same closed loop (:func:`hand_fused`: the same variants, reference rows, plant, RK4, wind,
-current-form ESO and FBADRC, the rmse_after accumulator only; no layouts, no generic
-observer, no actuator stage, no sensor model), both on ``--workers`` threads, alternated
-``--rounds`` times (A B A B): it prints each one's steps/s, cores kept busy (process CPU
-time / wall) and steps per CPU-second, and the ratios pipeline / hand-fused (medians).
+``--repeats R`` runs it all R times (medians and spread); ``--json PATH`` writes them.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def study_table(n: int, controller: str, duration: float, seed: int) -> dict:
     }
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(nogil=True, error_model="numpy")  # compiled in each run (a benchmark, not a package kernel)
 def hand_fused(V, ref, N, T, lam1, lam2, l1, l2, l3, v_min, wind_off, wind_f, after, out):
     """The paper's FBADRC closed loop written by hand, one run per row of V, rmse_after into out.
 
@@ -168,15 +168,15 @@ def main(argv=None) -> int:
     ap.add_argument("--loop", type=int, default=200, help="variants for the single-run Python loop")
     ap.add_argument("--duration", type=float, default=10.0, help="scenario duration [s] (paper: 10)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--rounds", type=int, default=2, help="pipeline / hand-fused alternations (A B A B)")
     add_arguments(ap)
     runs = run_and_save("bench_batch", measure, ap.parse_args(argv), UNITS)
     return 0 if all(r["same_as_loop"] for r in runs) else 1
 
 
 UNITS = {"wall_s": "s", "msteps_per_s": "M/s", "cores_busy": "cores", "peak_mb": "MB", "loop_ms_per_run": "ms",
-         "ratio_loop": "x", "kernel_ms_per_run_one_core": "ms", "fused_ratio_throughput": "x",
-         "fused_ratio_per_cpu": "x", "pipeline_cores_busy": "cores", "fused_cores_busy": "cores"}  # fmt: skip
+         "ratio_loop": "x", "kernel_ms_per_run_one_core": "ms", "msteps_per_cpu_s": "M/s",
+         "fused_msteps_per_s": "M/s", "fused_cores_busy": "cores", "fused_msteps_per_cpu_s": "M/s",
+         "ratio_fused": "x", "ratio_fused_cpu": "x", "ratio_fused_one_core": "x"}  # fmt: skip
 
 
 def measure(args) -> dict:
@@ -230,33 +230,31 @@ def measure(args) -> dict:
           f"on {workers} idle cores: ~{study.n_runs * (best + build) / workers:.1f} s")  # fmt: skip
     print(f"ratio batch / loop: {per_run * study.n_runs / wall:.1f}x   (same rmse_after bit for bit: {same})")
 
-    # side by side with the hand-fused kernel of the same loop, A B A B
+    # right after the pipeline, on the same threads: the hand-fused kernel of the same loop
     inp = _fused_inputs(study)
-    small = dict(inp, V=inp["V"][:4])
-    _run_fused(small, 1)  # compile / load
-    pipe, fused = [], []
-    for _ in range(args.rounds):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0, c0 = time.perf_counter(), time.process_time()
-            res = run_study(study, os.path.join(tmp, "ab"), workers=args.workers, progress=None, figures=False)
-            pipe.append((time.perf_counter() - t0, time.process_time() - c0))
-        w, c, rm = _run_fused(inp, workers)
-        fused.append((w, c))
+    _run_fused(dict(inp, V=inp["V"][:4]), 1)  # compile outside the timing
+    fwall, fcpu, rm = _run_fused(inp, workers)
     ours = np.array(res.table.column("rmse_after").to_pylist(), dtype=float)
     agree = float(np.max(np.abs(ours - rm) / np.maximum(ours, 1e-12)))
-    med = lambda xs, j: float(np.median([x[j] for x in xs]))  # noqa: E731
-    print(f"pipeline vs hand-fused kernel of the same loop ({workers} threads, medians of {args.rounds} A B rounds; "
-          f"load average now {os.getloadavg()[0]:.2f}):")  # fmt: skip
-    for name, xs in (("pipeline", pipe), ("hand-fused", fused)):
-        print(f"  {name:<10} {steps / med(xs, 0) / 1e6:6.2f} M steps/s   {med(xs, 1) / med(xs, 0):.2f} cores busy   "
-              f"{steps / med(xs, 1) / 1e6:6.2f} M steps per CPU-second")  # fmt: skip
-    print(f"  ratio pipeline / hand-fused: throughput {med(fused, 0) / med(pipe, 0):.2f}, "
-          f"per CPU-second {med(fused, 1) / med(pipe, 1):.2f}   (rmse_after agree to {agree:.1e} rel.)")  # fmt: skip
-    return {"variants": args.variants, "runs": study.n_runs, "wall_s": wall, "msteps_per_s": steps / wall / 1e6,
+    print(f"hand-fused kernel of the same loop, {workers} threads (load average now {os.getloadavg()[0]:.2f}):")
+    for name, w_, c_ in (("pipeline", wall, cpu), ("hand-fused", fwall, fcpu)):
+        print(f"  {name:<10} {steps / w_ / 1e6:6.2f} M steps/s   {c_ / w_:.2f} cores busy   "
+              f"{steps / c_ / 1e6:6.2f} M steps per CPU-second")  # fmt: skip
+    print(f"  ratio pipeline / hand-fused: throughput {fwall / wall:.2f}, per CPU-second {fcpu / cpu:.2f}   "
+          f"(rmse_after agree to {agree:.1e} relative)")  # fmt: skip
+    # per core, free of the machine's other load: both on the same 50 variants, one thread, best of 5
+    n50 = len(chunk)
+    rest = {k: v for k, v in inp.items() if k != "V"}
+    V50, o50 = np.ascontiguousarray(inp["V"][:n50]), np.zeros(n50)
+    fbest = min(_cpu(lambda: hand_fused(V50, out=o50, **rest)) for _ in range(5)) / n50  # on this thread
+    print(f"  per core (one thread, best of 5, thread CPU time): kernel {best * 1e3:.3f} ms/run, hand-fused "
+          f"{fbest * 1e3:.3f} ms/run: ratio pipeline kernel / hand-fused {fbest / best:.2f}")  # fmt: skip
+    return {"msteps_per_cpu_s": steps / cpu / 1e6, "fused_msteps_per_s": steps / fwall / 1e6,
+            "fused_cores_busy": fcpu / fwall, "fused_msteps_per_cpu_s": steps / fcpu / 1e6,
+            "ratio_fused": fwall / wall, "ratio_fused_cpu": fcpu / cpu, "ratio_fused_one_core": fbest / best,
+            "variants": args.variants, "runs": study.n_runs, "wall_s": wall, "msteps_per_s": steps / wall / 1e6,
             "cores_busy": cpu / wall, "peak_mb": mem, "loop_ms_per_run": per_run * 1e3,
             "ratio_loop": per_run * study.n_runs / wall, "kernel_ms_per_run_one_core": best * 1e3,
-            "fused_ratio_throughput": med(fused, 0) / med(pipe, 0), "fused_ratio_per_cpu": med(fused, 1) / med(pipe, 1),
-            "pipeline_cores_busy": med(pipe, 1) / med(pipe, 0), "fused_cores_busy": med(fused, 1) / med(fused, 0),
             "same_as_loop": same}  # fmt: skip
 
 

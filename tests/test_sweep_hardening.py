@@ -50,7 +50,7 @@ def test_the_bound_can_be_raised_explicitly(tmp_path):
         load_study(p)
     assert load_study(p, max_runs=3).n_runs == 3  # --max-runs
     assert load_study(_file(tmp_path, "max_runs = 3\n" + grid, "t.toml")).n_runs == 3  # the study key
-    with pytest.raises(ConfigError, match="max_runs: must be an integer"):
+    with pytest.raises(ConfigError, match="max_runs: must be >= 1, got 0"):
         load_study(_file(tmp_path, "max_runs = 0\n" + grid, "u.toml"))
 
 

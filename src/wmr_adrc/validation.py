@@ -67,6 +67,15 @@ def _field_type(cls, name: str):
             return tp
 
 
+def integer(key: str, value, *, minimum: int = 0) -> int:
+    """A whole number >= ``minimum`` (bools refused), else a ConfigError naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ConfigError(f"{key}: must be a whole number, got {value!r}")
+    if value < minimum:
+        raise ConfigError(f"{key}: must be >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def whole_multiple(key: str, value: float, unit: float, unit_name: str) -> int:
     """``value / unit`` if it is a whole number >= 1 (to 1e-9), else a ConfigError naming ``key``."""
     ratio = value / unit
@@ -207,6 +216,7 @@ def table(key: str, value) -> dict:
 
 
 __all__ = [
+    "integer",
     "whole_multiple",
     "Count",
     "NonNegative",

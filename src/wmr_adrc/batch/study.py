@@ -59,7 +59,7 @@ from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario.io import BUILTIN, read_toml, scenario_from_dict
 from wmr_adrc.settings import scenario_to_dict
 from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS
-from wmr_adrc.validation import number
+from wmr_adrc.validation import integer, number
 
 BUILTIN_STUDIES = ("paper-robustness",)
 KINDS = ("values", "range", "uniform", "normal")
@@ -371,7 +371,7 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
     key_bound = d.get("max_runs")
     bound = MAX_RUNS if max_runs is None else max_runs
     if max_runs is None and key_bound is not None:
-        bound = _int(f"{where}max_runs", key_bound, 1)
+        bound = integer(f"{where}max_runs", key_bound, minimum=1)
     variants, runs = study_size(d, n_controllers, where)
     if runs > bound:
         raise ConfigError(f"{where}study size: {variants:,} variants x {n_controllers} controllers = {runs:,} runs "
@@ -379,12 +379,6 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
                           f"raise it with max_runs = N in the study file or --max-runs N")  # fmt: skip
     return bound
 OUTPUT_KEYS = ("metric", "heatmap", "record", "decimate")
-
-
-def _int(key: str, v, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ConfigError(f"{key}: must be an integer >= {lo}, got {v!r}")
-    return v
 
 
 def study_steps(d: dict, runs: int, scn) -> int:
@@ -412,7 +406,7 @@ def check_steps(d: dict, runs: int, scn, max_steps: int | None, where: str = "")
     """Refuse a study of more than ``max_steps`` controller samples (default :data:`MAX_STEPS`)."""
     bound = MAX_STEPS if max_steps is None else max_steps
     if max_steps is None and d.get("max_steps") is not None:
-        bound = _int(f"{where}max_steps", d["max_steps"], 1)
+        bound = integer(f"{where}max_steps", d["max_steps"], minimum=1)
     steps = study_steps(d, runs, scn)
     if steps > bound:
         hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
@@ -475,11 +469,11 @@ def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_
     if len(set(keys)) != len(keys):
         raise ConfigError(f"{where}param: key {next(k for k in keys if keys.count(k) > 1)!r} is varied twice")
     has_random = any(p.random for p in params)
-    samples = _int(f"{where}samples", d.get("samples", 1), 1)
+    samples = integer(f"{where}samples", d.get("samples", 1), minimum=1)
     if samples > 1 and not has_random:
         raise ConfigError(f"{where}samples: {samples} draws but no random (uniform/normal) parameter")
-    seed = _int(f"{where}seed", d.get("seed", 0), 0)
-    chunk = _int(f"{where}chunk_size", d.get("chunk_size", 0), 0)
+    seed = integer(f"{where}seed", d.get("seed", 0), minimum=0)
+    chunk = integer(f"{where}chunk_size", d.get("chunk_size", 0), minimum=0)
     out = d.get("output", {})
     if not isinstance(out, dict):
         raise ConfigError(f"{where}output: must be a table")
@@ -504,14 +498,14 @@ def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_
         chunk_size=chunk,
         metric=metric,
         heatmap=tuple(heat),
-        decimate=_int(f"{where}output.decimate", out.get("decimate", 1), 1),
+        decimate=integer(f"{where}output.decimate", out.get("decimate", 1), minimum=1),
         source=source,
     )
     rec = out.get("record", [])
     if not isinstance(rec, list):
         raise ConfigError(f"{where}output.record: must be a list of run numbers")
     for r in rec:
-        _int(f"{where}output.record", r, 0)
+        integer(f"{where}output.record", r, minimum=0)
         if r >= study.n_runs:
             raise ConfigError(f"{where}output.record: run {r} does not exist (the study has {study.n_runs} runs)")
     object.__setattr__(study, "record", tuple(sorted(set(rec))))

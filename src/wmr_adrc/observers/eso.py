@@ -57,6 +57,7 @@ from scipy.linalg import expm
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.jit import njit
+from wmr_adrc.validation import number
 
 OBSERVER_FORMS = ("current", "predictive", "euler")
 
@@ -77,13 +78,8 @@ def chain_matrices(n: int = 3):
 
 def continuous_gains(bandwidth: float, n: int = 3) -> np.ndarray:
     """Gains placing all n poles at ``-bandwidth``: (41) ``[3 w, 3 w^2, w^3]`` for n = 3."""
-    _check_bandwidth(bandwidth)
+    number("gains.observer_bandwidth", bandwidth, positive=True)
     return np.array([math.comb(n, i + 1) * bandwidth ** (i + 1) for i in range(n)], dtype=float)
-
-
-def _check_bandwidth(bandwidth):
-    if not (np.isfinite(bandwidth) and bandwidth > 0):
-        raise ConfigError(f"gains.observer_bandwidth: must be > 0, got {bandwidth!r}")
 
 
 def zoh_model(T: float, n: int = 3):
@@ -101,7 +97,7 @@ def half_gain_poles(bandwidth: float, n: int = 3) -> np.ndarray:
 
     ``s_k = w_o / (exp(j pi (2k + 1) / n) - 1)``, k = 0..n-1, all with real part -w_o / 2.
     """
-    _check_bandwidth(bandwidth)
+    number("gains.observer_bandwidth", bandwidth, positive=True)
     phi = np.pi * (2 * np.arange(n) + 1) / n
     return bandwidth / (np.exp(1j * phi) - 1.0)
 
@@ -230,7 +226,7 @@ def design_eso(
         Half-gain tuning (module docstring): eigenvalues at ``exp(s_k T)`` of
         :func:`half_gain_poles` (Euler: gains ``L / 2``).
     """
-    _check_bandwidth(bandwidth)
+    number("gains.observer_bandwidth", bandwidth, positive=True)
     if not (np.isfinite(sample_time) and sample_time > 0):
         raise ConfigError(f"sample_time: must be > 0, got {sample_time!r}")
     if form not in OBSERVER_FORMS:

@@ -44,7 +44,8 @@ import numpy as np
 from scipy.linalg import expm
 
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.observers.eso import DiscreteObserver, _check_bandwidth, ackermann_gain, design_eso
+from wmr_adrc.observers.eso import DiscreteObserver, ackermann_gain, design_eso
+from wmr_adrc.validation import number
 
 _UNOBSERVABLE = ("observer.frequency: the disturbance model is not observable at this sample time "
                  "(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?")
@@ -131,7 +132,7 @@ def design_internal_model(bandwidth: float, sample_time: float, form: str = "cur
     DiscreteObserver
         With ``n = degree + 3 + 2 len(frequencies)`` states.
     """
-    _check_bandwidth(bandwidth)
+    number("gains.observer_bandwidth", bandwidth, positive=True)
     if not (np.isfinite(sample_time) and sample_time > 0):
         raise ConfigError(f"sample_time: must be > 0, got {sample_time!r}")
     if form not in ("current", "predictive"):
