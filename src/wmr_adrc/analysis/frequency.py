@@ -45,9 +45,11 @@ import control
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
+from wmr_adrc.controllers.laws import tracking_gains
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.observers.eso import DiscreteObserver, chain_matrices, continuous_gains
 from wmr_adrc.observers.extended import observer_for
+from wmr_adrc.simulation.setup import metrics_start
 
 #: inputs and outputs of :attr:`ChannelLoop.system`
 CHANNEL_INPUTS = ("dp", "dw", "noise")
@@ -129,8 +131,7 @@ def channel_loop(observer: DiscreteObserver, controller_bandwidth: float, dampin
         raise ConfigError(f"gains.controller_bandwidth: must be > 0, got {controller_bandwidth!r}")
     T = observer.sample_time
     n = observer.order
-    lam1 = controller_bandwidth**2  # (22)
-    lam2 = 2.0 * damping * controller_bandwidth
+    lam1, lam2 = tracking_gains(controller_bandwidth, damping)  # (22)
     K = np.asarray(observer.tau_out, dtype=float).copy()
     K[0] += lam1
     K[1] += lam2  # nu = -K zhat                                    (45)-(46)
@@ -456,8 +457,7 @@ def predict(loop: ChannelLoop, disturbance_x, disturbance_y, noise_xy: float = 0
 
 def metric_times(scenario) -> np.ndarray:
     """The controller sample instants the ``*_after`` metrics average over [s]."""
-    k0 = int(math.ceil(scenario.metrics.after / scenario.sample_time - 1e-9))  # as the kernel's SP_AFTER
-    return np.arange(k0, scenario.n_samples) * scenario.sample_time
+    return np.arange(metrics_start(scenario), scenario.n_samples) * scenario.sample_time
 
 
 def predict_scenario(scenario, noise_xy: float = 0.0, *, window: bool = True, **loop_kwargs) -> SteadyStatePrediction:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wmr_adrc.controllers.laws import tracking_gains
 from wmr_adrc.observers.eso import chain_matrices, continuous_gains
 
 
@@ -12,7 +13,7 @@ def closed_loop_matrix(controller_bandwidth: float, observer_bandwidth: float, d
 
     State ``[e_r (2), e_hat (3)]``: tracking error (48) and observer error (42).
     """
-    lam = np.array([controller_bandwidth**2, 2.0 * damping * controller_bandwidth])  # (22)
+    lam = np.array(tracking_gains(controller_bandwidth, damping))  # (22)
     A1 = np.array([[0.0, 1.0], [0.0, 0.0]])
     B1 = np.array([[0.0], [1.0]])
     A, _, C = chain_matrices(3)

@@ -13,6 +13,7 @@ from typing import Annotated, Literal
 
 from pydantic import BeforeValidator
 
+from wmr_adrc.controllers.laws import tracking_gains
 from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import OBSERVER_FORMS
 from wmr_adrc.observers.extended import OBSERVER_KINDS
@@ -76,8 +77,7 @@ class Gains:
     @property
     def lambdas(self) -> tuple[float, float]:
         """(lambda_1, lambda_2) of (22)."""
-        g = self.controller_bandwidth
-        return g * g, 2.0 * self.damping * g
+        return tracking_gains(self.controller_bandwidth, self.damping)
 
 
 @settings("observer")

@@ -18,6 +18,7 @@ from wmr_adrc.observers.eso import DiscreteObserver, initial_state
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.kinematics import body_to_wheels
 from wmr_adrc.simulation import kernel as K
+from wmr_adrc.simulation.metrics import after_index
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,7 @@ def sim_params(scenario, ic: InitialCondition) -> tuple[np.ndarray, np.ndarray]:
 
 def metrics_start(scenario) -> int:
     """Index of the first controller sample counted in the ``*_after`` metrics (t_k >= metrics.after)."""
-    return int(math.ceil(scenario.metrics.after / scenario.sample_time - 1e-9))
+    return after_index(scenario.metrics.after, scenario.sample_time)
 
 
 @dataclass
