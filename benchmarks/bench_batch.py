@@ -131,9 +131,21 @@ def _fused_inputs(study):
     T = base.sample_time
     lg = (1 - beta**3, 1.5 / T * (1 - beta) ** 2 * (1 + beta), (1 - beta) ** 3 / T**2)
     wind = base.disturbance_x
-    return dict(V=V, ref=reference_samples(base), N=base.n_samples, T=T, lam1=g.controller_bandwidth**2,
-                lam2=2 * g.damping * g.controller_bandwidth, l1=lg[0], l2=lg[1], l3=lg[2], v_min=g.v_min,
-                wind_off=wind.offset, wind_f=wind.sinusoids[0][1], after=metrics_start(base))  # fmt: skip
+    return dict(
+        V=V,
+        ref=reference_samples(base),
+        N=base.n_samples,
+        T=T,
+        lam1=g.controller_bandwidth**2,
+        lam2=2 * g.damping * g.controller_bandwidth,
+        l1=lg[0],
+        l2=lg[1],
+        l3=lg[2],
+        v_min=g.v_min,
+        wind_off=wind.offset,
+        wind_f=wind.sinusoids[0][1],
+        after=metrics_start(base),
+    )
 
 
 def _run_fused(inp: dict, workers: int) -> tuple[float, float, np.ndarray]:
@@ -146,7 +158,7 @@ def _run_fused(inp: dict, workers: int) -> tuple[float, float, np.ndarray]:
     parts = [p for p in np.array_split(np.arange(V.shape[0]), 8 * workers) if p.size]
     t0, c0 = time.perf_counter(), time.process_time()
     with ThreadPoolExecutor(workers) as ex:
-        list(ex.map(lambda ix: hand_fused(V[ix[0]: ix[-1] + 1], out=out[ix[0]: ix[-1] + 1], **rest), parts))
+        list(ex.map(lambda ix: hand_fused(V[ix[0] : ix[-1] + 1], out=out[ix[0] : ix[-1] + 1], **rest), parts))
     return time.perf_counter() - t0, time.process_time() - c0, out
 
 
@@ -173,10 +185,22 @@ def main(argv=None) -> int:
     return 0 if all(r["same_as_loop"] for r in runs) else 1
 
 
-UNITS = {"wall_s": "s", "msteps_per_s": "M/s", "cores_busy": "cores", "peak_mb": "MB", "loop_ms_per_run": "ms",
-         "ratio_loop": "x", "kernel_ms_per_run_one_core": "ms", "msteps_per_cpu_s": "M/s",
-         "fused_msteps_per_s": "M/s", "fused_cores_busy": "cores", "fused_msteps_per_cpu_s": "M/s",
-         "ratio_fused": "x", "ratio_fused_cpu": "x", "ratio_fused_one_core": "x"}  # fmt: skip
+UNITS = {
+    "wall_s": "s",
+    "msteps_per_s": "M/s",
+    "cores_busy": "cores",
+    "peak_mb": "MB",
+    "loop_ms_per_run": "ms",
+    "ratio_loop": "x",
+    "kernel_ms_per_run_one_core": "ms",
+    "msteps_per_cpu_s": "M/s",
+    "fused_msteps_per_s": "M/s",
+    "fused_cores_busy": "cores",
+    "fused_msteps_per_cpu_s": "M/s",
+    "ratio_fused": "x",
+    "ratio_fused_cpu": "x",
+    "ratio_fused_one_core": "x",
+}
 
 
 def measure(args) -> dict:
@@ -216,18 +240,26 @@ def measure(args) -> dict:
     build = _cpu(lambda: [b.build(study.overrides(v)) for v in vals[:50]]) / min(50, n_loop)
 
     workers = args.workers or len(os.sched_getaffinity(0))
-    print(f"batch: {study.n_runs} runs x {steps // study.n_runs} controller steps ({args.controller}, "
-          f"{args.duration:g} s at 1 kHz), {workers} threads, {ok} ok / {study.n_runs - ok} failed")  # fmt: skip
+    print(
+        f"batch: {study.n_runs} runs x {steps // study.n_runs} controller steps ({args.controller}, "
+        f"{args.duration:g} s at 1 kHz), {workers} threads, {ok} ok / {study.n_runs - ok} failed"
+    )
     print(f"  wall {wall:.2f} s   {steps / wall / 1e6:.2f} M controller steps/s   {study.n_runs / wall:.0f} runs/s")
-    print(f"  CPU {cpu:.2f} s ({cpu / wall:.2f} cores busy; {steps / cpu / 1e6:.2f} M steps per CPU-second; "
-          f"load average before: {load0:.2f})")  # fmt: skip
+    print(
+        f"  CPU {cpu:.2f} s ({cpu / wall:.2f} cores busy; {steps / cpu / 1e6:.2f} M steps per CPU-second; "
+        f"load average before: {load0:.2f})"
+    )
     print(f"  peak memory (max RSS) {mem:.0f} MB (after warm-up {mem0:.0f} MB)")
     print(f"simulate(record=False) looped in Python over {n_loop} of the same variants:")
-    print(f"  {per_run * 1e3:.2f} ms/run   {steps / study.n_runs / per_run / 1e6:.2f} M controller steps/s   "
-          f"(whole study: {per_run * study.n_runs:.1f} s)")  # fmt: skip
-    print(f"per core (one thread, best of 5): kernel {best * 1e3:.3f} ms/run = "
-          f"{steps / study.n_runs / best / 1e6:.2f} M controller steps/s, variant building {build * 1e3:.3f} ms; "
-          f"on {workers} idle cores: ~{study.n_runs * (best + build) / workers:.1f} s")  # fmt: skip
+    print(
+        f"  {per_run * 1e3:.2f} ms/run   {steps / study.n_runs / per_run / 1e6:.2f} M controller steps/s   "
+        f"(whole study: {per_run * study.n_runs:.1f} s)"
+    )
+    print(
+        f"per core (one thread, best of 5): kernel {best * 1e3:.3f} ms/run = "
+        f"{steps / study.n_runs / best / 1e6:.2f} M controller steps/s, variant building {build * 1e3:.3f} ms; "
+        f"on {workers} idle cores: ~{study.n_runs * (best + build) / workers:.1f} s"
+    )
     print(f"ratio batch / loop: {per_run * study.n_runs / wall:.1f}x   (same rmse_after bit for bit: {same})")
 
     # right after the pipeline, on the same threads: the hand-fused kernel of the same loop
@@ -238,24 +270,42 @@ def measure(args) -> dict:
     agree = float(np.max(np.abs(ours - rm) / np.maximum(ours, 1e-12)))
     print(f"hand-fused kernel of the same loop, {workers} threads (load average now {os.getloadavg()[0]:.2f}):")
     for name, w_, c_ in (("pipeline", wall, cpu), ("hand-fused", fwall, fcpu)):
-        print(f"  {name:<10} {steps / w_ / 1e6:6.2f} M steps/s   {c_ / w_:.2f} cores busy   "
-              f"{steps / c_ / 1e6:6.2f} M steps per CPU-second")  # fmt: skip
-    print(f"  ratio pipeline / hand-fused: throughput {fwall / wall:.2f}, per CPU-second {fcpu / cpu:.2f}   "
-          f"(rmse_after agree to {agree:.1e} relative)")  # fmt: skip
+        print(
+            f"  {name:<10} {steps / w_ / 1e6:6.2f} M steps/s   {c_ / w_:.2f} cores busy   "
+            f"{steps / c_ / 1e6:6.2f} M steps per CPU-second"
+        )
+    print(
+        f"  ratio pipeline / hand-fused: throughput {fwall / wall:.2f}, per CPU-second {fcpu / cpu:.2f}   "
+        f"(rmse_after agree to {agree:.1e} relative)"
+    )
     # per core, free of the machine's other load: both on the same 50 variants, one thread, best of 5
     n50 = len(chunk)
     rest = {k: v for k, v in inp.items() if k != "V"}
     V50, o50 = np.ascontiguousarray(inp["V"][:n50]), np.zeros(n50)
     fbest = min(_cpu(lambda: hand_fused(V50, out=o50, **rest)) for _ in range(5)) / n50  # on this thread
-    print(f"  per core (one thread, best of 5, thread CPU time): kernel {best * 1e3:.3f} ms/run, hand-fused "
-          f"{fbest * 1e3:.3f} ms/run: ratio pipeline kernel / hand-fused {fbest / best:.2f}")  # fmt: skip
-    return {"msteps_per_cpu_s": steps / cpu / 1e6, "fused_msteps_per_s": steps / fwall / 1e6,
-            "fused_cores_busy": fcpu / fwall, "fused_msteps_per_cpu_s": steps / fcpu / 1e6,
-            "ratio_fused": fwall / wall, "ratio_fused_cpu": fcpu / cpu, "ratio_fused_one_core": fbest / best,
-            "variants": args.variants, "runs": study.n_runs, "wall_s": wall, "msteps_per_s": steps / wall / 1e6,
-            "cores_busy": cpu / wall, "peak_mb": mem, "loop_ms_per_run": per_run * 1e3,
-            "ratio_loop": per_run * study.n_runs / wall, "kernel_ms_per_run_one_core": best * 1e3,
-            "same_as_loop": same}  # fmt: skip
+    print(
+        f"  per core (one thread, best of 5, thread CPU time): kernel {best * 1e3:.3f} ms/run, hand-fused "
+        f"{fbest * 1e3:.3f} ms/run: ratio pipeline kernel / hand-fused {fbest / best:.2f}"
+    )
+    return {
+        "msteps_per_cpu_s": steps / cpu / 1e6,
+        "fused_msteps_per_s": steps / fwall / 1e6,
+        "fused_cores_busy": fcpu / fwall,
+        "fused_msteps_per_cpu_s": steps / fcpu / 1e6,
+        "ratio_fused": fwall / wall,
+        "ratio_fused_cpu": fcpu / cpu,
+        "ratio_fused_one_core": fbest / best,
+        "variants": args.variants,
+        "runs": study.n_runs,
+        "wall_s": wall,
+        "msteps_per_s": steps / wall / 1e6,
+        "cores_busy": cpu / wall,
+        "peak_mb": mem,
+        "loop_ms_per_run": per_run * 1e3,
+        "ratio_loop": per_run * study.n_runs / wall,
+        "kernel_ms_per_run_one_core": best * 1e3,
+        "same_as_loop": same,
+    }
 
 
 if __name__ == "__main__":

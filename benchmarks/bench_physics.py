@@ -54,8 +54,11 @@ def main(argv=None) -> dict:
     from wmr_adrc.scenario import load_scenario, scenario_from_dict
 
     d = load_scenario("paper-hermite").to_dict()
-    d.update(initial={}, slip={"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0},
-             disturbance={"x": {"offset": 0.0}, "y": {"offset": 0.0}})  # fmt: skip
+    d.update(
+        initial={},
+        slip={"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0},
+        disturbance={"x": {"offset": 0.0}, "y": {"offset": 0.0}},
+    )
     d["gains"]["smc_boundary"] = 0.3
     scenario = scenario_from_dict(d)
     loop, bare = [], []
@@ -76,8 +79,10 @@ def main(argv=None) -> dict:
         "bare_s_per_1000": stats(bare),
     }
     out["ratio"] = out["loop_s_per_sim_s"]["median"] / out["bare_s_per_1000"]["median"]
-    for label, s in (("physics loop, one simulated second", out["loop_s_per_sim_s"]),
-                     ("1000 bare mj_step from Python", out["bare_s_per_1000"])):  # fmt: skip
+    for label, s in (
+        ("physics loop, one simulated second", out["loop_s_per_sim_s"]),
+        ("1000 bare mj_step from Python", out["bare_s_per_1000"]),
+    ):
         print(f"{label:35s}: {s['median'] * 1e3:8.2f} ms  ({s['min'] * 1e3:.2f} - {s['max'] * 1e3:.2f})")
     print(f"ratio (target <= 2)                : {out['ratio']:8.3f}   medians of {a.repeats} repeats")
     if a.json is not None:

@@ -76,13 +76,22 @@ def measure(args) -> dict:
     adrc = pyadrc.StateSpace(order=2, delta=scenario.sample_time, b0=1.0, w_cl=2.0, k_eso=3.0)
     theirs = median_ns(adrc, py_args)
 
-    print(f"update() median over {n} calls (paper scenario, FBADRC, both channels, limits active in "
-          f"{100 * saturated:.1f}% of samples): {ours / 1000:.2f} us")  # fmt: skip
-    print(f"pyadrc {pyadrc.__version__ if hasattr(pyadrc, '__version__') else ''} StateSpace(order=2) one channel, "
-          f"one call median: {theirs / 1000:.2f} us")  # fmt: skip
+    print(
+        f"update() median over {n} calls (paper scenario, FBADRC, both channels, limits active in "
+        f"{100 * saturated:.1f}% of samples): {ours / 1000:.2f} us"
+    )
+    print(
+        f"pyadrc {pyadrc.__version__ if hasattr(pyadrc, '__version__') else ''} StateSpace(order=2) one channel, "
+        f"one call median: {theirs / 1000:.2f} us"
+    )
     print(f"ratio pyadrc / update(): {theirs / ours:.1f}x  (target: update() <= 5 us)")
-    return {"update_us": ours / 1000, "pyadrc_us": theirs / 1000, "ratio_pyadrc": theirs / ours,
-            "saturated_pct": 100 * saturated, "calls": n}  # fmt: skip
+    return {
+        "update_us": ours / 1000,
+        "pyadrc_us": theirs / 1000,
+        "ratio_pyadrc": theirs / ours,
+        "saturated_pct": 100 * saturated,
+        "calls": n,
+    }
 
 
 UNITS = {"update_us": "us", "pyadrc_us": "us", "ratio_pyadrc": "x", "saturated_pct": "%"}

@@ -61,8 +61,9 @@ def continuous_closed_loop(s):
         return np.concatenate([[xd, yd, u2 + mw * v, u1], dzx, dzy])
 
     th0, v0 = np.deg2rad(s.initial.theta_deg), float(ref.flat_state(0.0)["v"][0])
-    x0 = np.array([s.initial.x, s.initial.y, th0, v0, s.initial.x, v0 * np.cos(th0), 0, s.initial.y,
-                   v0 * np.sin(th0), 0])  # fmt: skip
+    x0 = np.array(
+        [s.initial.x, s.initial.y, th0, v0, s.initial.x, v0 * np.cos(th0), 0, s.initial.y, v0 * np.sin(th0), 0]
+    )
     return rhs, x0, ref
 
 
@@ -93,9 +94,20 @@ def main(argv=None):
     run_and_save("bench_simulator", measure, ap.parse_args(argv), UNITS)
 
 
-UNITS = {"kernel_ms": "ms", "kernel_min_ms": "ms", "simulate_ms": "ms", "python_control_ms": "ms", "scipy_ms": "ms",
-         "ratio_python_control": "x", "ratio_scipy": "x", "startup_s": "s", "cold_s": "s",
-         "rmse_after_m": "m", "python_control_rmse_after_m": "m", "scipy_rmse_after_m": "m"}  # fmt: skip
+UNITS = {
+    "kernel_ms": "ms",
+    "kernel_min_ms": "ms",
+    "simulate_ms": "ms",
+    "python_control_ms": "ms",
+    "scipy_ms": "ms",
+    "ratio_python_control": "x",
+    "ratio_scipy": "x",
+    "startup_s": "s",
+    "cold_s": "s",
+    "rmse_after_m": "m",
+    "python_control_rmse_after_m": "m",
+    "scipy_rmse_after_m": "m",
+}
 
 
 def measure(args) -> dict:
@@ -133,8 +145,9 @@ def measure(args) -> dict:
 
     sys_ = ct.nlsys(lambda t, x, u, p: rhs(t, x), None, inputs=0, states=10, outputs=10, name="wmr")
     t0 = time.perf_counter()
-    resp = ct.input_output_response(sys_, T=t_eval, X0=x0, solve_ivp_method="RK45",
-                                    solve_ivp_kwargs={"rtol": 1e-6, "atol": 1e-9})  # fmt: skip
+    resp = ct.input_output_response(
+        sys_, T=t_eval, X0=x0, solve_ivp_method="RK45", solve_ivp_kwargs={"rtol": 1e-6, "atol": 1e-9}
+    )
     t_ct = time.perf_counter() - t0
     ct_rmse = rmse_after(resp.time, resp.states[0], resp.states[1], refs, s.metrics.after)
 
@@ -150,8 +163,9 @@ def measure(args) -> dict:
             cold = fresh_process({"NUMBA_CACHE_DIR": d})
         args.skip_cold = True  # once per invocation (--repeats): it takes tens of seconds
 
-    print(f"{s.name} scenario, FBADRC, {s.duration:g} s, dt = sample_time = {s.sample_time:g} s, "
-          f"{os.cpu_count()} cores")
+    print(
+        f"{s.name} scenario, FBADRC, {s.duration:g} s, dt = sample_time = {s.sample_time:g} s, {os.cpu_count()} cores"
+    )
     print(f"{'simulator':<44} {'time [ms]':>10} {'ratio':>8} {'rmse_after [m]':>15}")
     print(f"{f'wmr_adrc kernel (median of {args.repeat})':<44} {ours * 1e3:>10.2f} {1.0:>8.1f} {ours_rmse:>15.4f}")
     print(f"{f'wmr_adrc kernel (fastest of {args.repeat})':<44} {ours_min * 1e3:>10.2f} {ours_min / ours:>8.1f}")
@@ -162,12 +176,24 @@ def measure(args) -> dict:
     if cold is not None:
         print(f"fresh process, empty cache (cold compile): import + first run {cold:.2f} s")
     print(f"load average during the run: {os.getloadavg()[0]:.2f} (shared machine: compare ratios, not times)")
-    print(f"target: kernel <= 5 ms (median) -> {'met' if ours <= 5e-3 else 'NOT met'}; "
-          f"start-up <= 3 s -> {'met' if warm <= 3 else 'NOT met'}")  # fmt: skip
-    return {"kernel_ms": ours * 1e3, "kernel_min_ms": ours_min * 1e3, "simulate_ms": ours_full * 1e3,
-            "python_control_ms": t_ct * 1e3, "scipy_ms": t_sp * 1e3, "ratio_python_control": t_ct / ours,
-            "ratio_scipy": t_sp / ours, "startup_s": warm, "cold_s": cold, "rmse_after_m": ours_rmse,
-            "python_control_rmse_after_m": ct_rmse, "scipy_rmse_after_m": sp_rmse}  # fmt: skip
+    print(
+        f"target: kernel <= 5 ms (median) -> {'met' if ours <= 5e-3 else 'NOT met'}; "
+        f"start-up <= 3 s -> {'met' if warm <= 3 else 'NOT met'}"
+    )
+    return {
+        "kernel_ms": ours * 1e3,
+        "kernel_min_ms": ours_min * 1e3,
+        "simulate_ms": ours_full * 1e3,
+        "python_control_ms": t_ct * 1e3,
+        "scipy_ms": t_sp * 1e3,
+        "ratio_python_control": t_ct / ours,
+        "ratio_scipy": t_sp / ours,
+        "startup_s": warm,
+        "cold_s": cold,
+        "rmse_after_m": ours_rmse,
+        "python_control_rmse_after_m": ct_rmse,
+        "scipy_rmse_after_m": sp_rmse,
+    }
 
 
 if __name__ == "__main__":

@@ -72,8 +72,9 @@ def stage_plant(N, n_sub, dt, mu_t, mu_s, mu_w):
     for _ in range(N):
         for _j in range(n_sub):
             c, s = np.cos(th), np.sin(th)
-            x, y, th, v = rk4_step_dist(x, y, th, v, c, s, dt, 0.01, 0.3, mu_t, mu_s, mu_w, 0.1, 0.2, 0.1, 0.2,
-                                        0.1, 0.2)  # fmt: skip
+            x, y, th, v = rk4_step_dist(
+                x, y, th, v, c, s, dt, 0.01, 0.3, mu_t, mu_s, mu_w, 0.1, 0.2, 0.1, 0.2, 0.1, 0.2
+            )
     return x + y + th + v
 
 
@@ -195,20 +196,24 @@ def main(argv=None) -> int:
     n = ra.obs.order
     nz = ra.noise if ra.noise.shape[0] else np.zeros((1, 3))
     stages = {
-        "measurement": lambda: stage_measurement(nz, np.zeros((int(ra.si[SI.delay]) + int(ra.si[SI.mdiv]), 3)), N,
-                                                 int(ra.si[SI.delay]), int(ra.si[SI.mdiv])),  # fmt: skip
+        "measurement": lambda: stage_measurement(
+            nz, np.zeros((int(ra.si[SI.delay]) + int(ra.si[SI.mdiv]), 3)), N, int(ra.si[SI.delay]), int(ra.si[SI.mdiv])
+        ),
         "plant (RK4)": lambda: stage_plant(N, n_sub, dt, *ra.sp[[SP.mu_t, SP.mu_s, SP.mu_w]]),
         "disturbance": lambda: stage_disturbance(ra.sigx, ra.sigy, ra.dtab, N, n_sub, T, dt),
         "observer": lambda: stage_observer(ra.obs.as_tuple(), ra.cs.copy(), np.zeros(n), np.zeros(n), N),
         "law": lambda: stage_law(ra.cp, ra.ref, N),
         "actuator stage": lambda: stage_actuator(ra.cp, N),
-        "metrics": lambda: stage_metrics(np.zeros(16), N, T, float(ra.sp[SP.r]), float(ra.sp[SP.b]),
-                                         int(ra.si[SI.after])),  # fmt: skip
+        "metrics": lambda: stage_metrics(
+            np.zeros(16), N, T, float(ra.sp[SP.r]), float(ra.sp[SP.b]), int(ra.si[SI.after])
+        ),
     }
     rec, m = np.zeros((0, len(K.REC))), np.zeros(len(K.M))
     whole = _best(lambda: K.run_closed_loop(*ra.kernel_args(rec, m)), args.repeat)
-    print(f"{args.scenario}: {N} samples, {n_sub} RK4 step(s) per sample, observer order {n}; "
-          f"ns per sample (best of {args.repeat}, thread CPU time)")  # fmt: skip
+    print(
+        f"{args.scenario}: {N} samples, {n_sub} RK4 step(s) per sample, observer order {n}; "
+        f"ns per sample (best of {args.repeat}, thread CPU time)"
+    )
     total = 0.0
     for name, fn in stages.items():
         ns = _best(fn, args.repeat) / N * 1e9

@@ -15,21 +15,32 @@ from wmr_adrc.scenario import load_scenario, scenario_from_dict
 from wmr_adrc.simulation import simulate
 
 CATCHUP = {
-    "name": "catchup", "duration": 12.0, "dt": 0.01, "sample_time": 0.01, "controllers": ["fbadrc"],
+    "name": "catchup",
+    "duration": 12.0,
+    "dt": 0.01,
+    "sample_time": 0.01,
+    "controllers": ["fbadrc"],
     "initial": {"x": -1.0, "y": 0.3, "theta_deg": 0.0, "v": 0.5},
     "reference": {"kind": "polynomial", "x": [0.0, 0.5], "y": [0.0]},
     "disturbance": {"x": {"offset": 0.1}, "y": {"offset": -0.1}},
-    "gains": {"observer_bandwidth": 10.0}, "metrics": {"after": 6.0},
-}  # fmt: skip
+    "gains": {"observer_bandwidth": 10.0},
+    "metrics": {"after": 6.0},
+}
 REST = {
-    "name": "rest", "duration": 10.0, "dt": 0.01, "sample_time": 0.01, "metrics": {"after": 2.0},
+    "name": "rest",
+    "duration": 10.0,
+    "dt": 0.01,
+    "sample_time": 0.01,
+    "metrics": {"after": 2.0},
     "reference": {"kind": "polynomial", "x": [0.0, 0.0, 6e-2, -4e-3], "y": [0.0, 0.0, 3e-2, -2e-3]},
-}  # fmt: skip
+}
 
 
 def _row(label, m, extra=""):
-    return (f"| {label} | {m['saturation_fraction']:.3f} | {m['rmse']:.4f} | {m['max_error_after']:.2e} | "
-            f"{m['final_error']:.2e} |{extra}")  # fmt: skip
+    return (
+        f"| {label} | {m['saturation_fraction']:.3f} | {m['rmse']:.4f} | {m['max_error_after']:.2e} | "
+        f"{m['final_error']:.2e} |{extra}"
+    )
 
 
 def _rmse_after(s, log) -> tuple[float, float]:
@@ -55,8 +66,9 @@ def gate_report() -> None:
                 log = realtime_loop(s, "fbadrc", gate=gate)
                 rm, mx = _rmse_after(s, log)
                 g = "off" if gate is None else f"{gate:g} ({gate / sigma:g} sigma)"
-                print(f"| {name} | {sigma:g} | {g} | {int(log['gated'].sum())} of {log['t'].size} | {rm:.5f} | "
-                      f"{mx:.4f} |")  # fmt: skip
+                print(
+                    f"| {name} | {sigma:g} | {g} | {int(log['gated'].sum())} of {log['t'].size} | {rm:.5f} | {mx:.4f} |"
+                )
     s = scenario_from_dict(base)
     clean = realtime_loop(s, "fbadrc")
     print("\none 5 km position sample at t = 5 s (noise-free sensor otherwise): largest deviation from the clean run")
@@ -75,8 +87,11 @@ def main() -> None:
     print("## anti-windup (catch-up at max_wheel_speed = 8 rad/s, max_wheel_accel = 20 rad/s^2), FBADRC")
     print("| ESO fed | saturation_fraction | rmse [m] | max_error_after (t >= 6 s) [m] | final_error [m] |")
     print("|---|---|---|---|---|")
-    for label, act in (("unlimited (no limits)", None), ("applied command (anti_windup = true)", True),
-                       ("requested command (anti_windup = false)", False)):  # fmt: skip
+    for label, act in (
+        ("unlimited (no limits)", None),
+        ("applied command (anti_windup = true)", True),
+        ("requested command (anti_windup = false)", False),
+    ):
         d = dict(CATCHUP)
         if act is not None:
             d["actuator"] = {"max_wheel_speed": 8.0, "max_wheel_accel": 20.0, "anti_windup": act}
@@ -113,8 +128,10 @@ def main() -> None:
             d = base.to_dict()
             d["actuator"] = {"max_wheel_speed": W, "anti_windup": aw}
             m = simulate(scenario_from_dict(d), "fbadrc", record=False).metrics
-            print(f"max_wheel_speed {W:g}, anti_windup {aw}: saturation_fraction {m['saturation_fraction']:.2f}, "
-                  f"rmse {m['rmse']:.3f} m")  # fmt: skip
+            print(
+                f"max_wheel_speed {W:g}, anti_windup {aw}: saturation_fraction {m['saturation_fraction']:.2f}, "
+                f"rmse {m['rmse']:.3f} m"
+            )
     print()
     gate_report()
 

@@ -82,8 +82,9 @@ def repeat(fn, repeats: int, *args) -> tuple[list[dict], list[float], list[float
     return runs, before, load()
 
 
-def save(path: str | Path, benchmark: str, runs: list[dict], load_before, load_after, units: dict | None = None,
-         argv=None) -> dict:  # fmt: skip
+def save(
+    path: str | Path, benchmark: str, runs: list[dict], load_before, load_after, units: dict | None = None, argv=None
+) -> dict:
     """Write the entry of ``benchmark`` into the JSON file ``path`` (atomically; other entries kept)."""
     path = Path(path)
     entry = {

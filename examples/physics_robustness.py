@@ -41,9 +41,16 @@ LOST = 0.5  # rmse_after [m] beyond which a run has lost the path
 
 def scenarios(duration: float, actuator: dict):
     base = {"slip": NO_SLIP, "disturbance": {"x": WIND_60, "y": WIND_60}, "actuator": actuator}
-    d = {"name": "circle", "duration": duration, "dt": 0.001, "sample_time": 0.001,
-         "reference": CIRCLE, "gains": {"smc_boundary": 0.3},
-         "metrics": {"after": min(2.0, duration / 2)}, **base}  # fmt: skip
+    d = {
+        "name": "circle",
+        "duration": duration,
+        "dt": 0.001,
+        "sample_time": 0.001,
+        "reference": CIRCLE,
+        "gains": {"smc_boundary": 0.3},
+        "metrics": {"after": min(2.0, duration / 2)},
+        **base,
+    }
     yield "circle", scenario_from_dict(d)
     h = load_scenario("paper-hermite").to_dict()
     h.update(initial={}, duration=duration, **base)

@@ -30,8 +30,10 @@ def main() -> None:
             sel = slice(1000, None)
             mr, ml = S["omega_r_meas"][sel].mean(), S["omega_l_meas"][sel].mean()
             v, w = 0.5 * r * (mr + ml), 0.5 * r * (mr - ml) / b
-            print(f"   width {width * 100:.0f} cm, wheels ({wr}, {wl}) rad/s: v {S['v_meas'][sel].mean() / v - 1:+.4f}"
-                  f"  w {S['w_meas'][sel].mean() / w - 1:+.4f}")  # fmt: skip
+            print(
+                f"   width {width * 100:.0f} cm, wheels ({wr}, {wl}) rad/s: v {S['v_meas'][sel].mean() / v - 1:+.4f}"
+                f"  w {S['w_meas'][sel].mean() / w - 1:+.4f}"
+            )
     S = drive_wheels(rb, Physics(), np.tile([5.0, 5.0], (2001, 1)), T)
     peak = max(np.abs(S["slip_ratio_r"][1000:]).max(), np.abs(S["slip_ratio_l"][1000:]).max())
     print(f"2. straight cruise 0.5 m/s: peak |slip ratio| {peak:.4f}")

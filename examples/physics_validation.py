@@ -27,9 +27,16 @@ FLOOR = {"x": AXIS, "y": AXIS}
 
 def scenario(name: str, disturbance: dict):
     if name == "circle":
-        d = {"name": "circle", "duration": 8.0, "dt": 0.001, "sample_time": 0.001, "slip": NO_SLIP,
-             "disturbance": disturbance, "reference": CIRCLE,
-             "gains": {"smc_boundary": 0.3}}  # fmt: skip
+        d = {
+            "name": "circle",
+            "duration": 8.0,
+            "dt": 0.001,
+            "sample_time": 0.001,
+            "slip": NO_SLIP,
+            "disturbance": disturbance,
+            "reference": CIRCLE,
+            "gains": {"smc_boundary": 0.3},
+        }
         return scenario_from_dict(d)
     d = load_scenario("paper-hermite").to_dict()
     d.update(initial={}, slip=NO_SLIP, disturbance=disturbance)
@@ -38,8 +45,10 @@ def scenario(name: str, disturbance: dict):
 
 
 def main() -> None:
-    print(f"{'reference':14s} {'Delta':6s} {'ctrl':7s} {'max gap':>9s} {'dth deg':>7s} {'rmse_a mj':>10s} "
-          f"{'rmse_a kin':>10s} {'ratio':>7s} {'slip rms':>8s} {'slip max':>8s} {'max|w|':>7s} {'wall_s':>7s}")
+    print(
+        f"{'reference':14s} {'Delta':6s} {'ctrl':7s} {'max gap':>9s} {'dth deg':>7s} {'rmse_a mj':>10s} "
+        f"{'rmse_a kin':>10s} {'ratio':>7s} {'slip rms':>8s} {'slip max':>8s} {'max|w|':>7s} {'wall_s':>7s}"
+    )
     for name in ("circle", "paper-hermite"):
         for label, dist in (("none", CALM), ("floor", FLOOR)):
             s = scenario(name, dist)
@@ -49,9 +58,11 @@ def main() -> None:
                 dth = np.degrees(np.abs(p.series["theta"] - k.series["theta"]).max())
                 pm, km = p.metrics, k.metrics
                 ratio = f"{pm['rmse_after'] / km['rmse_after']:7.3f}" if km["rmse_after"] > 1e-4 else f"{'-':>7s}"
-                print(f"{name:14s} {label:6s} {c:7s} {gap:9.4f} {dth:7.2f} {pm['rmse_after']:10.5f} "
-                      f"{km['rmse_after']:10.5f} {ratio} {pm['slip_ratio_rms']:8.4f} {pm['slip_ratio_max']:8.4f} "
-                      f"{np.abs(p.series['w']).max():7.2f} {pm['wall_s']:7.3f}")
+                print(
+                    f"{name:14s} {label:6s} {c:7s} {gap:9.4f} {dth:7.2f} {pm['rmse_after']:10.5f} "
+                    f"{km['rmse_after']:10.5f} {ratio} {pm['slip_ratio_rms']:8.4f} {pm['slip_ratio_max']:8.4f} "
+                    f"{np.abs(p.series['w']).max():7.2f} {pm['wall_s']:7.3f}"
+                )
 
 
 if __name__ == "__main__":

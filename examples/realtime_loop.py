@@ -69,17 +69,43 @@ def realtime_loop(scenario, controller: str = "fbadrc", *, outliers: dict | None
         if k in outliers:
             pose = (*outliers[k], pose[2])
         cmd = ctl.update(t, pose)  # ---- the controller sample
-        for name, val in (("t", t), ("x", x), ("y", y), ("theta", th), ("v", cmd.v), ("w", cmd.w),
-                          ("omega_r", cmd.omega_r), ("omega_l", cmd.omega_l), ("saturated", cmd.saturated),
-                          ("gated", cmd.gated)):
-            log[name][k] = val  # fmt: skip
+        for name, val in (
+            ("t", t),
+            ("x", x),
+            ("y", y),
+            ("theta", th),
+            ("v", cmd.v),
+            ("w", cmd.w),
+            ("omega_r", cmd.omega_r),
+            ("omega_l", cmd.omega_l),
+            ("saturated", cmd.saturated),
+            ("gated", cmd.gated),
+        ):
+            log[name][k] = val
         if k == N - 1:
             break
         # ---- the "robot": the plant over one sample with the command held
         d0x, d0y = signal_value(sigx, t), signal_value(sigy, t)
         for j in range(n_sub):
-            x, y, th, v, d0x, d0y = K.rk4_step(x, y, th, v, math.cos(th), math.sin(th), t + j * dt, dt, cmd.accel,
-                                               cmd.w, sl.mu_t, sl.mu_s, sl.mu_w, sigx, sigy, d0x, d0y)  # fmt: skip
+            x, y, th, v, d0x, d0y = K.rk4_step(
+                x,
+                y,
+                th,
+                v,
+                math.cos(th),
+                math.sin(th),
+                t + j * dt,
+                dt,
+                cmd.accel,
+                cmd.w,
+                sl.mu_t,
+                sl.mu_s,
+                sl.mu_w,
+                sigx,
+                sigy,
+                d0x,
+                d0y,
+            )
     return log
 
 
@@ -90,8 +116,10 @@ def main(argv=None) -> float:
     log = realtime_loop(scenario, controller)
     ref = simulate(scenario, controller).series
     dev = max(float(np.max(np.abs(log[c] - ref[c]))) for c in ("x", "y", "theta", "v", "w", "omega_r", "omega_l"))
-    print(f"{scenario.name} / {controller}: {len(log['t'])} samples through RealtimeController.update(); "
-          f"max |difference| from simulate() = {dev:.3g}")  # fmt: skip
+    print(
+        f"{scenario.name} / {controller}: {len(log['t'])} samples through RealtimeController.update(); "
+        f"max |difference| from simulate() = {dev:.3g}"
+    )
     return dev
 
 

@@ -11,13 +11,24 @@ NO_SLIP = {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0}
 def circle(duration=8.0, radius=1.5, speed=0.5, disturbance=None, gains=None, **extra):
     """Circle R 1.5 m at 0.5 m/s, started on it, 1 ms control; no slip (the physics plant refuses it)."""
     d = {
-        "name": "circle", "duration": duration, "dt": 0.001, "sample_time": 0.001,
-        "controllers": ["fbtc", "fsmc", "fbadrc"], "slip": NO_SLIP, "disturbance": disturbance or CALM,
+        "name": "circle",
+        "duration": duration,
+        "dt": 0.001,
+        "sample_time": 0.001,
+        "controllers": ["fbtc", "fsmc", "fbadrc"],
+        "slip": NO_SLIP,
+        "disturbance": disturbance or CALM,
         # counter-clockwise from the origin, heading +x
-        "reference": {"kind": "circle", "center": [0.0, radius], "radius": radius, "speed": speed,
-                      "start_angle_deg": -90.0},
-        "gains": {"smc_boundary": 0.3, **(gains or {})}, "metrics": {"after": min(2.0, 0.5 * duration)},
-    }  # fmt: skip
+        "reference": {
+            "kind": "circle",
+            "center": [0.0, radius],
+            "radius": radius,
+            "speed": speed,
+            "start_angle_deg": -90.0,
+        },
+        "gains": {"smc_boundary": 0.3, **(gains or {})},
+        "metrics": {"after": min(2.0, 0.5 * duration)},
+    }
     d.update(extra)
     return scenario_from_dict(d)
 

@@ -76,11 +76,19 @@ def test_result_views_in_python_control_layout():
 def test_metrics_from_trajectory_matches_the_streamed_metrics():
     s = w.load_scenario("paper-hermite").replace(duration=4.0, metrics=w.Metrics(after=1.5))
     r = w.simulate(s, "fbadrc")
-    m = w.metrics_from_trajectory(r.time, r.states[:3], s.reference, after=1.5, sample_time=s.sample_time,
-                                  inputs=r.inputs, commands=np.vstack([r["v"], r["w"]]),
-                                  wheel_speeds=np.vstack([r["omega_r"], r["omega_l"]]), saturated=r["saturated"],
-                                  tau=np.vstack([r["tau_x"], r["tau_y"]]),
-                                  tau_hat=np.vstack([r["tau_hat_x"], r["tau_hat_y"]]))  # fmt: skip
+    m = w.metrics_from_trajectory(
+        r.time,
+        r.states[:3],
+        s.reference,
+        after=1.5,
+        sample_time=s.sample_time,
+        inputs=r.inputs,
+        commands=np.vstack([r["v"], r["w"]]),
+        wheel_speeds=np.vstack([r["omega_r"], r["omega_l"]]),
+        saturated=r["saturated"],
+        tau=np.vstack([r["tau_x"], r["tau_y"]]),
+        tau_hat=np.vstack([r["tau_hat_x"], r["tau_hat_y"]]),
+    )
     for k, v in r.metrics.items():
         if isinstance(v, float):
             assert m[k] == pytest.approx(v, rel=1e-9, abs=1e-12), k

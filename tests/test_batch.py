@@ -60,8 +60,9 @@ def test_batch_equals_single_runs(short):
     assert len(res) == len(VARIANTS) * len(CTRLS)
     base = scenario_to_dict(short)
     for r in res:
-        single = simulate(scenario_from_dict(apply_overrides(base, VARIANTS[r["variant"]])), r["controller"],
-                          record=False).metrics  # fmt: skip
+        single = simulate(
+            scenario_from_dict(apply_overrides(base, VARIANTS[r["variant"]])), r["controller"], record=False
+        ).metrics
         assert single["status"] == r["status"] == "ok"
         for k in METRIC_COLUMNS:
             assert _close(single.get(k), r.get(k)), (r["variant"], r["controller"], k, single.get(k), r.get(k))
@@ -87,8 +88,12 @@ def test_disturbance_table_matches_numpy(short):
 
 # ------------------------------------------------------------------ studies
 def _study(short, extra: dict, **kw) -> dict:
-    d = {"name": "t", "scenario": "paper", "controllers": ["fsmc", "fbadrc"],
-         "set": {"duration": 2.0, "sample_time": 0.002, "metrics": {"after": 0.5}}}  # fmt: skip
+    d = {
+        "name": "t",
+        "scenario": "paper",
+        "controllers": ["fsmc", "fbadrc"],
+        "set": {"duration": 2.0, "sample_time": 0.002, "metrics": {"after": 0.5}},
+    }
     d.update(extra)
     d.update(kw)
     return d
@@ -127,18 +132,29 @@ def test_seed_reproducible_and_worker_independent(short, tmp_path):
     # and each row is the single run of its parameters
     base = scenario_to_dict(short)
     for r in rows[::5]:
-        ov = {"slip.mu_t": r["slip"], "slip.mu_s": r["slip"], "slip.mu_w": r["slip"],
-              "disturbance.x.amplitude": r["wind"], "initial.x": r["x0"]}  # fmt: skip
+        ov = {
+            "slip.mu_t": r["slip"],
+            "slip.mu_s": r["slip"],
+            "slip.mu_w": r["slip"],
+            "disturbance.x.amplitude": r["wind"],
+            "initial.x": r["x0"],
+        }
         m = simulate(scenario_from_dict(apply_overrides(base, ov)), r["controller"], record=False).metrics
         assert _close(m["rmse_after"], r["rmse_after"]) and _close(m["control_effort"], r["control_effort"])
 
 
 def test_failures_recorded_and_study_goes_on(short, tmp_path):
-    d = _study(short, {
-        "controllers": ["fbtc", "fsmc"],
-        "param": [{"name": "gc", "key": "gains.controller_bandwidth", "values": [2.0, 60.0]},
-                  {"name": "wo", "key": "gains.observer_bandwidth", "values": [6.0, -1.0]}],
-    }, set={"duration": 2.0, "sample_time": 0.05, "metrics": {"after": 0.5}})  # fmt: skip
+    d = _study(
+        short,
+        {
+            "controllers": ["fbtc", "fsmc"],
+            "param": [
+                {"name": "gc", "key": "gains.controller_bandwidth", "values": [2.0, 60.0]},
+                {"name": "wo", "key": "gains.observer_bandwidth", "values": [6.0, -1.0]},
+            ],
+        },
+        set={"duration": 2.0, "sample_time": 0.05, "metrics": {"after": 0.5}},
+    )
     with pytest.raises(ConfigError, match="param wo = -1.0: gains.observer_bandwidth: must be > 0"):
         study_from_table(d)  # a refused grid value is caught before anything runs
     d["param"][1] = {"name": "wo", "key": "gains.observer_bandwidth", "normal": [1.0, 3.0]}
@@ -160,8 +176,13 @@ def test_failures_recorded_and_study_goes_on(short, tmp_path):
 
 
 def test_record_series_equal_simulate(short, tmp_path):
-    d = _study(short, {"param": [{"name": "slip", "key": "slip.mu_t", "values": [0.1, 0.3]}],
-                       "output": {"record": [3], "decimate": 10}})  # fmt: skip
+    d = _study(
+        short,
+        {
+            "param": [{"name": "slip", "key": "slip.mu_t", "values": [0.1, 0.3]}],
+            "output": {"record": [3], "decimate": 10},
+        },
+    )
     st = study_from_table(d)
     run_study(st, tmp_path / "r", workers=1, figures=False)
     s = pq.read_table(tmp_path / "r" / "series" / "run-0000003.parquet").to_pydict()
@@ -223,9 +244,23 @@ def test_resume_after_kill(tmp_path):
     study_file.write_text(KILL_STUDY)
     out = tmp_path / "k"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "wmr_adrc.cli.main", "sweep", str(study_file), "--out", str(out),
-                             "--workers", "1", "--no-figures"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env=env)  # fmt: skip
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "wmr_adrc.cli.main",
+            "sweep",
+            str(study_file),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--no-figures",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if len(list((out / "runs").glob("chunk-*.parquet"))) >= 2:
@@ -253,12 +288,16 @@ def test_resume_after_kill(tmp_path):
 # ------------------------------------------------------------------ CLI
 def test_cli_sweep_and_errors(tmp_path, capsys):
     f = tmp_path / "s.toml"
-    f.write_text('scenario = "paper"\ncontrollers = ["fsmc"]\n[set]\nduration = 1.0\nsample_time = 0.01\n'
-                 '[metrics]\n[[param]]\nkey = "slip.mu_t"\nvalues = [0.0, 0.4]\n')  # fmt: skip
+    f.write_text(
+        'scenario = "paper"\ncontrollers = ["fsmc"]\n[set]\nduration = 1.0\nsample_time = 0.01\n'
+        '[metrics]\n[[param]]\nkey = "slip.mu_t"\nvalues = [0.0, 0.4]\n'
+    )
     assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
     assert "metrics: unknown study key" in capsys.readouterr().err  # a scenario table goes under [set]
-    f.write_text('scenario = "paper"\ncontrollers = ["fsmc"]\n[set]\nduration = 1.0\nsample_time = 0.01\n'
-                 'metrics.after = 0.5\n[[param]]\nkey = "slip.mu_t"\nvalues = [0.0, 0.4]\n')  # fmt: skip
+    f.write_text(
+        'scenario = "paper"\ncontrollers = ["fsmc"]\n[set]\nduration = 1.0\nsample_time = 0.01\n'
+        'metrics.after = 0.5\n[[param]]\nkey = "slip.mu_t"\nvalues = [0.0, 0.4]\n'
+    )
     assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "2 runs" in out and "fsmc" in out and "100.0%" in out
@@ -271,10 +310,16 @@ def test_cli_sweep_and_errors(tmp_path, capsys):
 
 def test_categorical_and_list_values(short, tmp_path):
     """Grid values that are strings or lists become text columns; each run is its single run."""
-    d = _study(short, {"controllers": ["fbadrc"], "param": [
-        {"name": "form", "key": "observer.form", "values": ["current", "predictive"]},
-        {"name": "goal", "key": "reference.goal", "values": [[3.5, 5.0, -90.0], [3.0, 4.0, -45.0]]},
-    ]})  # fmt: skip
+    d = _study(
+        short,
+        {
+            "controllers": ["fbadrc"],
+            "param": [
+                {"name": "form", "key": "observer.form", "values": ["current", "predictive"]},
+                {"name": "goal", "key": "reference.goal", "values": [[3.5, 5.0, -90.0], [3.0, 4.0, -45.0]]},
+            ],
+        },
+    )
     st = study_from_table(d)
     t = run_study(st, tmp_path / "c", workers=2).table
     assert t.schema.field("form").type == "string" and t.schema.field("goal").type == "string"
@@ -282,8 +327,10 @@ def test_categorical_and_list_values(short, tmp_path):
     assert [r["form"] for r in rows] == ["current", "current", "predictive", "predictive"]
     assert rows[1]["goal"] == "[3.0, 4.0, -45.0]"
     base = scenario_to_dict(short)
-    m = simulate(scenario_from_dict(apply_overrides(base, {"observer.form": "predictive",
-                                                           "reference.goal": [3.0, 4.0, -45.0]})),
-                 "fbadrc", record=False).metrics  # fmt: skip
+    m = simulate(
+        scenario_from_dict(apply_overrides(base, {"observer.form": "predictive", "reference.goal": [3.0, 4.0, -45.0]})),
+        "fbadrc",
+        record=False,
+    ).metrics
     assert _close(m["rmse_after"], rows[3]["rmse_after"]) and rows[3]["status"] == "ok"
     assert (tmp_path / "c" / "figures" / "distribution.png").exists()

@@ -51,10 +51,22 @@ def test_cli_dask_resume(cluster, tmp_path, capsys):
     f = tmp_path / "study.toml"
     from wmr_adrc.scenario import to_toml
 
-    f.write_text(to_toml({k: v for k, v in STUDY.items() if k != "param"}) + "".join(
-        "\n[[param]]\n" + to_toml(p) for p in STUDY["param"]))  # fmt: skip
-    argv = ["sweep", str(f), "--out", str(out), "--engine", "dask", "--scheduler", cluster.scheduler_address,
-            "--resume", "--no-figures"]  # fmt: skip
+    f.write_text(
+        to_toml({k: v for k, v in STUDY.items() if k != "param"})
+        + "".join("\n[[param]]\n" + to_toml(p) for p in STUDY["param"])
+    )
+    argv = [
+        "sweep",
+        str(f),
+        "--out",
+        str(out),
+        "--engine",
+        "dask",
+        "--scheduler",
+        cluster.scheduler_address,
+        "--resume",
+        "--no-figures",
+    ]
     assert main(argv) == 0
     assert f"ran {st.n_runs // 2} in" in capsys.readouterr().out
     assert read_results(out).equals(first)

@@ -18,8 +18,13 @@ import results  # noqa: E402
 def test_summarise_gives_median_and_spread():
     runs = [{"a": 3.0, "b": 1.0}, {"a": 1.0, "b": None}, {"a": 2.5}, {"a": 10.0, "c": 7}]
     s = results.summarise(runs, {"a": "ms"})
-    assert s["a"] == {"median": statistics.median([3.0, 1.0, 2.5, 10.0]), "min": 1.0, "max": 10.0,
-                      "values": [3.0, 1.0, 2.5, 10.0], "unit": "ms"}  # fmt: skip
+    assert s["a"] == {
+        "median": statistics.median([3.0, 1.0, 2.5, 10.0]),
+        "min": 1.0,
+        "max": 10.0,
+        "values": [3.0, 1.0, 2.5, 10.0],
+        "unit": "ms",
+    }
     assert s["b"]["values"] == [1.0] and s["c"]["median"] == 7.0
 
 
@@ -35,15 +40,23 @@ def test_save_keeps_the_other_benchmarks(tmp_path):
 
 
 def _entry(metrics, repeats=3, argv=("bench_realtime.py", "--repeats", "3", "--json", "x.json")):
-    return {"date": "2026-12-16T12:00:00+00:00", "argv": list(argv), "repeats": repeats,
-            "machine": {"platform": "Linux", "python": "3.11", "cpu_count": 4, "cpus_available": 2, "cpu_model": "CPU"},
-            "load_before": [0.1, 0.2, 0.3], "load_after": [0.4, 0.2, 0.3],
-            "metrics": {k: {"median": v[0], "min": v[1], "max": v[2], "values": []} for k, v in metrics.items()}}
+    return {
+        "date": "2026-12-16T12:00:00+00:00",
+        "argv": list(argv),
+        "repeats": repeats,
+        "machine": {"platform": "Linux", "python": "3.11", "cpu_count": 4, "cpus_available": 2, "cpu_model": "CPU"},
+        "load_before": [0.1, 0.2, 0.3],
+        "load_after": [0.4, 0.2, 0.3],
+        "metrics": {k: {"median": v[0], "min": v[1], "max": v[2], "values": []} for k, v in metrics.items()},
+    }
 
 
 def test_report_table_and_readme_markers(tmp_path):
-    res = {"bench_realtime": _entry({"update_us": (2.04, 1.9, 2.4), "pyadrc_us": (3.9, 3.9, 4.6),
-                                     "ratio_pyadrc": (1.9, 1.8, 2.0)})}  # fmt: skip
+    res = {
+        "bench_realtime": _entry(
+            {"update_us": (2.04, 1.9, 2.4), "pyadrc_us": (3.9, 3.9, 4.6), "ratio_pyadrc": (1.9, 1.8, 2.0)}
+        )
+    }
     t = report.table(res)
     row = [line for line in t.splitlines() if "update()" in line][0]
     assert "`python benchmarks/bench_realtime.py --repeats 3`" in row  # the command as run, without --json
@@ -70,8 +83,12 @@ def test_the_readme_has_the_markers():
 def test_a_tiny_benchmark_run_writes_the_file(tmp_path):
     pytest.importorskip("pyadrc")
     out = tmp_path / "latest.json"
-    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_realtime.py"), "200", "--repeats", "2",
-                        "--json", str(out)], capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "bench_realtime.py"), "200", "--repeats", "2", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     e = json.loads(out.read_text())["bench_realtime"]
     assert e["repeats"] == 2 and len(e["metrics"]["update_us"]["values"]) == 2

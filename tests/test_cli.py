@@ -10,8 +10,20 @@ import pytest
 from wmr_adrc.cli.main import main
 from wmr_adrc.scenario import scenario_from_dict
 
-KEYS = {"rmse", "rmse_after", "max_error_after", "final_error", "iae", "ise", "itae", "control_effort",
-        "tv_v", "tv_w", "peak_wheel_speed", "status"}  # fmt: skip
+KEYS = {
+    "rmse",
+    "rmse_after",
+    "max_error_after",
+    "final_error",
+    "iae",
+    "ise",
+    "itae",
+    "control_effort",
+    "tv_v",
+    "tv_w",
+    "peak_wheel_speed",
+    "status",
+}
 
 
 @pytest.fixture
@@ -93,8 +105,9 @@ def test_a_file_that_is_not_utf8_is_one_line(tmp_path):
     p = tmp_path / "latin1.toml"
     p.write_bytes('name = "caf\xe9"\nduration = 3.0\n'.encode("latin-1"))
     out = tmp_path / "o"
-    r = subprocess.run([sys.executable, "-m", "wmr_adrc.cli.main", "run", str(p), "--out", str(out)],
-                       capture_output=True, text=True)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-m", "wmr_adrc.cli.main", "run", str(p), "--out", str(out)], capture_output=True, text=True
+    )
     assert r.returncode == 2 and not out.exists()
     want = f"wmr-adrc: error: {p}: not UTF-8 text (byte 0xe9 at offset 11)"
     assert r.stderr.strip() == want

@@ -39,8 +39,10 @@ def test_toml_round_trip(paper):
         ({"robot__wheel_radius": 0}, "robot.wheel_radius"),
         ({"slip__mu_t": True}, "slip.mu_t"),
         ({"initial__theta": 1.0}, "initial.theta"),
-        ({"disturbance__x__amplitude": [1.0, 2.0], "disturbance__x__frequency": [1.0, 2.0, 3.0]},
-         "disturbance.x.amplitude"),
+        (
+            {"disturbance__x__amplitude": [1.0, 2.0], "disturbance__x__frequency": [1.0, 2.0, 3.0]},
+            "disturbance.x.amplitude",
+        ),
         ({"disturbance__z": {}}, "disturbance.z"),
         ({"reference__start_speed": 0.0}, "reference.start_speed"),
         ({"reference__kind": "spiral"}, "reference.kind"),
@@ -49,7 +51,7 @@ def test_toml_round_trip(paper):
         ({"observer__form": "euler", "gains__observer_bandwidth": 2500.0}, "observer.form"),
         ({"colour": "red"}, "colour"),
     ],
-)  # fmt: skip
+)
 def test_bad_values_name_the_key(paper_dict, change, key):
     with pytest.raises(ConfigError) as exc:
         scenario_from_dict(variant(paper_dict, **change))

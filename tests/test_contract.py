@@ -9,8 +9,16 @@ import pytest
 from _scenarios import paper
 from wmr_adrc.realtime import ContractError, RealtimeController, check_controller
 
-OBSERVERS = [("leso", "current"), ("leso", "predictive"), ("leso", "euler"), ("gpi", "current"),
-             ("gpi", "predictive"), ("gpi", "euler"), ("resonant", "current"), ("resonant", "predictive")]  # fmt: skip
+OBSERVERS = [
+    ("leso", "current"),
+    ("leso", "predictive"),
+    ("leso", "euler"),
+    ("gpi", "current"),
+    ("gpi", "predictive"),
+    ("gpi", "euler"),
+    ("resonant", "current"),
+    ("resonant", "predictive"),
+]
 LIMITS = [{}, {"max_wheel_speed": 12.0, "max_wheel_accel": 60.0, "max_v": 1.0, "max_w": 4.0}]
 
 

@@ -146,15 +146,24 @@ CASES = [
     # paper-like wind (offset + 4 rad/s) on x, another frequency and phase on y
     ({"offset": 0.5, "amplitude": 0.5, "frequency": 4.0}, {"amplitude": 0.3, "frequency": 2.5, "phase": 1.0}, {}),
     # two sinusoids on x, coarse sampling and a faster observer
-    ({"amplitude": [0.2, 0.15], "frequency": [3.0, 9.0]}, {"amplitude": 0.4, "frequency": 5.0},
-     {"w_o": 10.0, "T": 0.01}),
+    (
+        {"amplitude": [0.2, 0.15], "frequency": [3.0, 9.0]},
+        {"amplitude": 0.4, "frequency": 5.0},
+        {"w_o": 10.0, "T": 0.01},
+    ),
     # GPI observer, faster controller
-    ({"amplitude": 0.4, "frequency": 6.0}, {"offset": -0.3, "amplitude": 0.3, "frequency": 2.0},
-     {"observer": {"kind": "gpi", "degree": 1}, "gamma_c": 3.0}),
+    (
+        {"amplitude": 0.4, "frequency": 6.0},
+        {"offset": -0.3, "amplitude": 0.3, "frequency": 2.0},
+        {"observer": {"kind": "gpi", "degree": 1}, "gamma_c": 3.0},
+    ),
     # resonant at the y frequency: x gets the ordinary rejection
-    ({"amplitude": 0.5, "frequency": 3.0}, {"amplitude": 0.5, "frequency": 4.0},
-     {"observer": {"kind": "resonant", "frequency": 4.0}}),
-]  # fmt: skip
+    (
+        {"amplitude": 0.5, "frequency": 3.0},
+        {"amplitude": 0.5, "frequency": 4.0},
+        {"observer": {"kind": "resonant", "frequency": 4.0}},
+    ),
+]
 
 
 @pytest.mark.parametrize("dx, dy, kw", CASES)
@@ -182,14 +191,23 @@ def test_predicted_steady_state_matches_simulation(dx, dy, kw):
 
 @settings(max_examples=6, deadline=None, derandomize=True)
 @given(
-    a=st.floats(0.05, 0.4), w=st.floats(0.8, 12.0), ph=st.floats(-3.0, 3.0), off=st.floats(-0.4, 0.4),
-    w_o=st.sampled_from([5.0, 10.0, 20.0]), kind=st.sampled_from(["leso", "gpi"]),
-)  # fmt: skip
+    a=st.floats(0.05, 0.4),
+    w=st.floats(0.8, 12.0),
+    ph=st.floats(-3.0, 3.0),
+    off=st.floats(-0.4, 0.4),
+    w_o=st.sampled_from([5.0, 10.0, 20.0]),
+    kind=st.sampled_from(["leso", "gpi"]),
+)
 def test_prediction_matches_simulation_on_random_winds(a, w, ph, off, w_o, kind):
     from wmr_adrc.analysis.frequency import model_caveats
 
-    s = no_slip({"offset": off, "amplitude": a, "frequency": w, "phase": ph}, {"amplitude": a / 2, "frequency": w / 2},
-                observer={"kind": kind}, w_o=w_o, after=5.0)  # fmt: skip
+    s = no_slip(
+        {"offset": off, "amplitude": a, "frequency": w, "phase": ph},
+        {"amplitude": a / 2, "frequency": w / 2},
+        observer={"kind": kind},
+        w_o=w_o,
+        after=5.0,
+    )
     assume(not model_caveats(s))  # inside the model's assumptions
     pred = predict_scenario(s)
     m = simulate(s, "fbadrc", record=False).metrics

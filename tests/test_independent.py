@@ -33,18 +33,25 @@ CASES = {
         "reference": {"kind": "polynomial", "x": [0.0, 0.4, 0.01], "y": [0.5, 0.1, 0.02, -0.001]},
         "initial": {"x": 0.3, "y": 0.2, "theta_deg": 10.0},
         "slip": {"mu_t": 0.2, "mu_s": 0.1, "mu_w": 0.3},
-        "disturbance": {"x": {"offset": 0.3, "amplitude": [0.6, 0.2], "frequency": [1.5, 5.0]},
-                        "y": {"offset": -0.2, "amplitude": 0.4, "frequency": 2.5, "phase": 1.0}},
+        "disturbance": {
+            "x": {"offset": 0.3, "amplitude": [0.6, 0.2], "frequency": [1.5, 5.0]},
+            "y": {"offset": -0.2, "amplitude": 0.4, "frequency": 2.5, "phase": 1.0},
+        },
         "gains": {"controller_bandwidth": 3.0, "observer_bandwidth": 15.0},
     },
     "hermite, no slip, slow wind": {
-        "reference": {"kind": "hermite", "start": [0.0, 0.0, 0.0], "goal": [3.0, 2.0, 60.0],
-                      "start_speed": 0.5, "goal_speed": 0.5},
+        "reference": {
+            "kind": "hermite",
+            "start": [0.0, 0.0, 0.0],
+            "goal": [3.0, 2.0, 60.0],
+            "start_speed": 0.5,
+            "goal_speed": 0.5,
+        },
         "initial": {"x": -0.2, "y": 0.3, "theta_deg": -20.0},
         "disturbance": {"x": {"offset": 0.5, "amplitude": 0.8, "frequency": 1.0}, "y": {"amplitude": 0.5}},
         "gains": {"controller_bandwidth": 1.5, "observer_bandwidth": 8.0},
     },
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("case", list(CASES))

@@ -28,21 +28,25 @@ def _package(root: Path, inner_value: float, jit: str = "wmr_adrc.jit") -> None:
     pkg = root / "inlpkg"
     pkg.mkdir(exist_ok=True)
     (pkg / "__init__.py").write_text("")
-    (pkg / "inner.py").write_text(textwrap.dedent(f"""
+    (pkg / "inner.py").write_text(
+        textwrap.dedent(f"""
         from {jit} import njit
 
         @njit(cache=True, inline="always")
         def value(x):
             return x + {inner_value!r}
-    """))
-    (pkg / "outer.py").write_text(textwrap.dedent(f"""
+    """)
+    )
+    (pkg / "outer.py").write_text(
+        textwrap.dedent(f"""
         from {jit} import njit
         from inlpkg.inner import value
 
         @njit(cache=True)
         def kernel(x):
             return value(x) * 2.0
-    """))
+    """)
+    )
 
 
 def _run(root: Path, env: dict) -> str:

@@ -11,10 +11,13 @@ from wmr_adrc.simulation.setup import controller_params, run_arrays
 
 
 def test_layout_indices_follow_the_declaration():
-    L = layout("L", """
+    L = layout(
+        "L",
+        """
         a b   # two fields on a line
         c     # and one
-    """)
+    """,
+    )
     assert (L.a, L.b, L.c, len(L), L._fields) == (0, 1, 2, 3, ("a", "b", "c"))
     with pytest.raises(ValueError, match="duplicate"):
         layout("D", "a b a")

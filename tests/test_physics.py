@@ -38,8 +38,11 @@ T = 0.001
         ({"wheel_loop": "pid"}, "physics.wheel_loop: must be one of pi, servo, got 'pid'"),
         ({"disturbance": "wind"}, "physics.disturbance: must be one of floor, force, got 'wind'"),
         ({"timestep": 0.02}, "physics.timestep: must be <= 0.01, got 0.02"),
-        ({"mass": 4.0}, "physics.mass: unknown key (allowed: chassis_mass, disturbance, drag, friction, motor_torque, "
-                        "timestep, wheel_ki, wheel_kp, wheel_kv, wheel_loop, wheel_mass, wheel_width)"),
+        (
+            {"mass": 4.0},
+            "physics.mass: unknown key (allowed: chassis_mass, disturbance, drag, friction, motor_torque, "
+            "timestep, wheel_ki, wheel_kp, wheel_kv, wheel_loop, wheel_mass, wheel_width)",
+        ),
     ],
 )
 def test_physics_settings_refuse_bad_values_naming_the_key(kwargs, message):
@@ -170,8 +173,10 @@ def test_cruise_does_not_slip_and_beyond_traction_it_does():
 
 
 def test_low_friction_gusts_keep_every_command_finite_and_within_limits():
-    wind = {"x": {"offset": 0.5, "amplitude": 1.5, "frequency": 4.0}, "y": {"offset": -0.5, "amplitude": 1.0,
-            "frequency": 3.0}}  # fmt: skip
+    wind = {
+        "x": {"offset": 0.5, "amplitude": 1.5, "frequency": 4.0},
+        "y": {"offset": -0.5, "amplitude": 1.0, "frequency": 3.0},
+    }
     lim = {"max_wheel_speed": 12.0, "max_wheel_accel": 40.0}
     s = circle(duration=4.0, disturbance=wind, actuator=lim)
     phys = Physics(friction=0.1, disturbance="force", drag=2.0)
@@ -231,8 +236,9 @@ def test_wind_pushes_along_delta_and_is_resisted_by_friction():
     """
     n = 1001
     wind = np.tile([1.0, 0.0], (n, 1))
-    S = drive_wheels(RobotParams(), Physics(friction=0.01, disturbance="force", drag=2.0), np.zeros((n, 2)), T,
-                     disturbance=wind)  # fmt: skip
+    S = drive_wheels(
+        RobotParams(), Physics(friction=0.01, disturbance="force", drag=2.0), np.zeros((n, 2)), T, disturbance=wind
+    )
     assert 0.10 < S["x"][-1] < 0.17 and abs(S["y"][-1]) < 1e-3
     S = drive_wheels(RobotParams(), Physics(disturbance="force", drag=2.0), np.zeros((n, 2)), T, disturbance=wind)
     assert abs(S["x"][-1]) < 0.005

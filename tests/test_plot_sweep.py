@@ -10,10 +10,15 @@ from wmr_adrc.plotting.sweep import plot_heatmaps
 def _table(xs, ys):
     rows = [(x, y) for x in xs for y in ys]
     n = len(rows)
-    return pa.table({
-        "controller": ["fbadrc"] * n, "status": ["ok"] * n, "rmse_after": np.linspace(1, 2, n),
-        "a": [r[0] for r in rows], "b": [r[1] for r in rows],
-    })  # fmt: skip
+    return pa.table(
+        {
+            "controller": ["fbadrc"] * n,
+            "status": ["ok"] * n,
+            "rmse_after": np.linspace(1, 2, n),
+            "a": [r[0] for r in rows],
+            "b": [r[1] for r in rows],
+        }
+    )
 
 
 def _overlap(labels, renderer):

@@ -37,8 +37,12 @@ def test_loop_reproduces_simulate_paper():
 )
 def test_loop_reproduces_simulate_with_limits_substeps_and_forms(controller, form):
     # limits active, two plant steps per controller sample, the form chosen in the API
-    s = paper(duration=3.0, dt=0.001, sample_time=0.002,
-              actuator={"max_wheel_speed": 40.0, "max_wheel_accel": 400.0, "max_w": 20.0})  # fmt: skip
+    s = paper(
+        duration=3.0,
+        dt=0.001,
+        sample_time=0.002,
+        actuator={"max_wheel_speed": 40.0, "max_wheel_accel": 400.0, "max_w": 20.0},
+    )
     sim = simulate(paper(**{**s.to_dict(), "observer": {"form": form}}), controller)
     assert 0.0 < sim.metrics["saturation_fraction"] < 1.0
     log = realtime_loop(s, controller, form=form)

@@ -173,8 +173,17 @@ def test_stop_wheel_accel_sets_the_ramp():
 
 
 # ------------------------------------------------------------------ non-pose objects
-NOT_POSES = [b"abc", bytearray(b"abc"), {1.0: 0, 2.0: 0, 3.0: 0}, {1.0, 2.0, 3.0}, "abc", "1.0",
-             memoryview(b"abc"), frozenset((1.0, 2.0, 3.0)), range(3)]  # fmt: skip
+NOT_POSES = [
+    b"abc",
+    bytearray(b"abc"),
+    {1.0: 0, 2.0: 0, 3.0: 0},
+    {1.0, 2.0, 3.0},
+    "abc",
+    "1.0",
+    memoryview(b"abc"),
+    frozenset((1.0, 2.0, 3.0)),
+    range(3),
+]
 
 
 @pytest.mark.parametrize("pose", NOT_POSES, ids=lambda p: type(p).__name__)

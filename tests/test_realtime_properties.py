@@ -35,8 +35,14 @@ pose = st.one_of(
     st.sampled_from([None, "abc", ("1", 2.0, 3.0), np.zeros((3, 1)), 1.0, (True, 0.0, 0.0), (1j, 0.0, 0.0)]),
 )
 step = st.one_of(
-    st.just(0.001), st.just(0.001), st.just(0.0), st.just(-0.001), st.floats(0.0, 0.5), st.just(math.nan),
-    st.floats(1.0, 1e300), st.just(math.inf)
+    st.just(0.001),
+    st.just(0.001),
+    st.just(0.0),
+    st.just(-0.001),
+    st.floats(0.0, 0.5),
+    st.just(math.nan),
+    st.floats(1.0, 1e300),
+    st.just(math.inf),
 )
 limit = st.one_of(st.none(), st.floats(0.5, 100.0))
 KEYS = ("max_wheel_speed", "max_wheel_accel", "max_v", "max_w")

@@ -23,8 +23,13 @@ BAD = [
     ("gains", "damping", "1.0", "gains.damping: must be a number, got '1.0'"),
     ("gains", "v_min", True, "gains.v_min: must be a number, got True"),
     ("gains", "smc_beta", math.inf, "gains.smc_beta: must be finite, got inf"),
-    ("gains", "bogus", 1.0, "gains.bogus: unknown key (allowed: controller_bandwidth, damping, observer_bandwidth, "
-     "singularity, smc_beta, smc_boundary, smc_k, v_min)"),
+    (
+        "gains",
+        "bogus",
+        1.0,
+        "gains.bogus: unknown key (allowed: controller_bandwidth, damping, observer_bandwidth, "
+        "singularity, smc_beta, smc_boundary, smc_k, v_min)",
+    ),
     ("robot", "wheel_radius", -0.1, "robot.wheel_radius: must be > 0, got -0.1"),
     ("slip", "mu_t", "x", "slip.mu_t: must be a number, got 'x'"),
     ("observer", "form", "rk4", "observer.form: must be one of current, predictive, euler, got 'rk4'"),
@@ -37,8 +42,16 @@ BAD = [
     ("metrics", "after", -1.0, "metrics.after: must be >= 0, got -1.0"),
     ("initial", "x", "one", "initial.x: must be a number, got 'one'"),
 ]
-CLASSES = {"gains": S.Gains, "robot": S.Robot, "slip": S.Slip, "observer": S.Observer, "actuator": S.Actuator,
-           "sensor": S.Sensor, "metrics": S.Metrics, "initial": S.Initial}  # fmt: skip
+CLASSES = {
+    "gains": S.Gains,
+    "robot": S.Robot,
+    "slip": S.Slip,
+    "observer": S.Observer,
+    "actuator": S.Actuator,
+    "sensor": S.Sensor,
+    "metrics": S.Metrics,
+    "initial": S.Initial,
+}
 
 
 @pytest.mark.parametrize(("section", "key", "value", "message"), BAD)
@@ -59,8 +72,10 @@ CROSS = [
     (dict(dt=1e-3, sample_time=1.5e-3), "sample_time: must be a whole multiple of dt = 0.001, got 0.0015"),
     (dict(sample_time=20.0, dt=1.0), "sample_time: must not exceed duration = 10, got 20"),
     (dict(metrics=S.Metrics(after=10.0)), "metrics.after: must be < duration = 10, got 10"),
-    (dict(sensor={"measurement_period": 0.0025}), "sensor.measurement_period: must be a whole multiple of "
-     "sample_time = 0.001, got 0.0025"),
+    (
+        dict(sensor={"measurement_period": 0.0025}),
+        "sensor.measurement_period: must be a whole multiple of sample_time = 0.001, got 0.0025",
+    ),
     (dict(controllers=["fbtc", "fbtc"]), "controllers: listed twice in ['fbtc', 'fbtc']"),
     (dict(controllers=["pid"]), "controllers: must be one of fbtc, fsmc, fbadrc, got 'pid'"),
     (dict(duration=12.0), "reference.duration: the reference ends at 10 s, before the scenario's duration = 12 s"),
@@ -68,7 +83,7 @@ CROSS = [
     (dict(disturbance_x=1.5), "disturbance.x: must be a wmr_adrc.Signal, got 1.5"),
     (dict(reference=None), "reference: missing"),
     (dict(reference=lambda t: t), "reference: must be a wmr_adrc Reference"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(("changes", "message"), CROSS)
@@ -93,7 +108,13 @@ def test_controller_and_world_split():
     s = S.Scenario(reference=HERMITE, slip={"mu_t": 0.5}, sensor={"noise_xy": 0.01}, gains={"smc_k": 3.0})
     cs = s.controller_settings
     assert (cs.reference, cs.robot, cs.sample_time, cs.gains, cs.observer, cs.actuator) == (
-        HERMITE, s.robot, s.sample_time, s.gains, s.observer, s.actuator)  # fmt: skip
+        HERMITE,
+        s.robot,
+        s.sample_time,
+        s.gains,
+        s.observer,
+        s.actuator,
+    )
     assert not hasattr(cs, "slip") and not hasattr(cs, "sensor") and not hasattr(cs, "initial")
     w = s.world
     assert (w.slip, w.sensor, w.duration, w.dt) == (s.slip, s.sensor, s.duration, s.dt)
@@ -137,13 +158,16 @@ def test_figure_eight_closes_and_never_stops():
     _fd_check(ref, t)
 
 
-@pytest.mark.parametrize("ref", [
-    HERMITE,
-    Polynomial([0.0, 0.5, 0.01], [1.0, 0.2]),
-    Polynomial.line((0.0, 0.0), (0.4, 0.3), 12.0),
-    Circle(center=(0, 0), radius=2.0, speed=0.8, duration=12.0),
-    FigureEight(center=(0, 0), width=3.0, height=2.0, period=15.0),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "ref",
+    [
+        HERMITE,
+        Polynomial([0.0, 0.5, 0.01], [1.0, 0.2]),
+        Polynomial.line((0.0, 0.0), (0.4, 0.3), 12.0),
+        Circle(center=(0, 0), radius=2.0, speed=0.8, duration=12.0),
+        FigureEight(center=(0, 0), width=3.0, height=2.0, period=15.0),
+    ],
+)
 def test_code_built_references_round_trip_through_toml(ref, tmp_path):
     import tomllib
 

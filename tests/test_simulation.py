@@ -42,8 +42,9 @@ def test_plant_matches_independent_integration(paper_dict, controller):
         u1, u2 = sr["u1"][k], sr["u2"][k]
 
         def rhs(t, z, u1=u1, u2=u2):
-            xd, yd, thd = uncertain_velocity(z[2], z[3], u2, mu.mu_t, mu.mu_s, mu.mu_w,
-                                             s.disturbance_x(t), s.disturbance_y(t))  # fmt: skip
+            xd, yd, thd = uncertain_velocity(
+                z[2], z[3], u2, mu.mu_t, mu.mu_s, mu.mu_w, s.disturbance_x(t), s.disturbance_y(t)
+            )
             return [xd, yd, thd, u1]
 
         q = solve_ivp(rhs, (sr["t"][k], sr["t"][k] + T), q, rtol=1e-11, atol=1e-12).y[:, -1]
@@ -99,8 +100,25 @@ def test_stateful_controller_reproduces_the_kernel(paper, controller):
         u1, u2 = cmd.accel, cmd.w
         # the controller's speed integrator and the plant's RK4 v agree to rounding
         np.testing.assert_allclose((cmd.v, cmd.w), (r.series["v"][k], r.series["w"][k]), rtol=1e-12, atol=1e-15)
-        x, y, th, v, _, _ = rk4_step(x, y, th, v, np.cos(th), np.sin(th), t, paper.dt, u1, u2, mu.mu_t, mu.mu_s,
-                                     mu.mu_w, sx, sy, paper.disturbance_x(t), paper.disturbance_y(t))  # fmt: skip
+        x, y, th, v, _, _ = rk4_step(
+            x,
+            y,
+            th,
+            v,
+            np.cos(th),
+            np.sin(th),
+            t,
+            paper.dt,
+            u1,
+            u2,
+            mu.mu_t,
+            mu.mu_s,
+            mu.mu_w,
+            sx,
+            sy,
+            paper.disturbance_x(t),
+            paper.disturbance_y(t),
+        )
     np.testing.assert_array_equal(xs[:, 0], r.series["x"][:n])
     np.testing.assert_array_equal(xs[:, 1], r.series["y"][:n])
 

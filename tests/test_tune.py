@@ -22,8 +22,13 @@ def pt(g, w, rmse, gain, rho=0.99, cmd=0.0):
 
 
 def test_recommend_takes_the_least_noise_gain_that_meets_the_design_target():
-    pts = [pt(2, 10, 0.5, 1.0), pt(2, 20, 0.09, 5.0), pt(4, 15, 0.08, 3.0), pt(4, 30, 0.01, 9.0),
-           pt(6, 12, 0.01, 2.0, rho=1.2)]  # fmt: skip
+    pts = [
+        pt(2, 10, 0.5, 1.0),
+        pt(2, 20, 0.09, 5.0),
+        pt(4, 15, 0.08, 3.0),
+        pt(4, 30, 0.01, 9.0),
+        pt(6, 12, 0.01, 2.0, rho=1.2),
+    ]
     assert recommend(pts, 0.1) == pts[2]  # the unstable one is never taken
     assert recommend(pts, 0.05) == pts[3]
     assert recommend(pts, 0.001) is None
@@ -71,8 +76,9 @@ def test_noise_raises_the_predicted_error_and_the_command_noise():
         assert q.predicted_rmse > p.predicted_rmse and q.noise_gain == pytest.approx(p.noise_gain)
         assert q.command_noise == pytest.approx(0.01 * q.noise_gain)
     # a command-noise bound excludes the high bandwidths
-    c = tune(s, 0.05, 0.01, controller_bandwidths=[2.0], observer_bandwidths=W_GRID, verify=False,
-             max_command_noise=0.5)  # fmt: skip
+    c = tune(
+        s, 0.05, 0.01, controller_bandwidths=[2.0], observer_bandwidths=W_GRID, verify=False, max_command_noise=0.5
+    )
     assert c.recommendation is None or c.recommendation.command_noise <= 0.5
 
 
@@ -114,8 +120,22 @@ def test_tune_command_writes_outputs_and_meets_target(tmp_path, capsys):
 
 def test_tune_command_noise_option_overrides_the_scenario(tmp_path, capsys):
     f = write_scenario(tmp_path, sensor_noise=0.001)
-    rc = main(["tune", str(f), "--target", "0.05", "--noise-xy", "0.004", "--controller-bandwidth", "2",
-               "--no-verify", "--no-figures", "--out", str(tmp_path / "o")])  # fmt: skip
+    rc = main(
+        [
+            "tune",
+            str(f),
+            "--target",
+            "0.05",
+            "--noise-xy",
+            "0.004",
+            "--controller-bandwidth",
+            "2",
+            "--no-verify",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert rc == 0
     assert "noise_xy 0.004 m" in capsys.readouterr().out
 
@@ -139,8 +159,19 @@ def test_tune_command_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, match
 
 def test_tune_command_unreachable_target_exits_1(tmp_path, capsys):
     f = write_scenario(tmp_path)
-    rc = main(["tune", str(f), "--target", "1e-9", "--controller-bandwidth", "2", "--no-figures",
-               "--out", str(tmp_path / "o")])  # fmt: skip
+    rc = main(
+        [
+            "tune",
+            str(f),
+            "--target",
+            "1e-9",
+            "--controller-bandwidth",
+            "2",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert rc == 1
     assert "no pair of the grid is predicted to meet the target" in capsys.readouterr().out
     assert math.isfinite(json.loads((tmp_path / "o" / "tune.json").read_text())["target_rmse_after"])
@@ -151,12 +182,20 @@ def test_tuner_with_a_resonant_observer_recovers_from_a_transient_miss():
     # first (slowest) choice still has its start-up transient at metrics.after, misses,
     # and the tuner moves to faster pairs until the simulation meets the target
     wind = {"offset": 0.3, "amplitude": 0.4, "frequency": 4.0}
-    res = tune(no_slip(wind, wind, observer={"kind": "resonant", "frequency": 4.0}, after=5.0), 0.005,
-               controller_bandwidths=[2.0, 4.0], observer_bandwidths=W_GRID)  # fmt: skip
+    res = tune(
+        no_slip(wind, wind, observer={"kind": "resonant", "frequency": 4.0}, after=5.0),
+        0.005,
+        controller_bandwidths=[2.0, 4.0],
+        observer_bandwidths=W_GRID,
+    )
     assert len(res.rounds) >= 2 and res.rounds[0].measured["rmse_after"] > 0.005
     assert res.meets_target is True
-    gpi = tune(no_slip(wind, wind, observer={"kind": "gpi"}, after=5.0), 0.005,
-               controller_bandwidths=[2.0, 4.0], observer_bandwidths=W_GRID)  # fmt: skip
+    gpi = tune(
+        no_slip(wind, wind, observer={"kind": "gpi"}, after=5.0),
+        0.005,
+        controller_bandwidths=[2.0, 4.0],
+        observer_bandwidths=W_GRID,
+    )
     assert gpi.meets_target is True
     # knowing the frequency costs far less noise amplification than a higher polynomial order
     assert res.recommendation.noise_gain < 0.05 * gpi.recommendation.noise_gain

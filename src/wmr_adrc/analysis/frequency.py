@@ -163,8 +163,9 @@ def channel_loop(observer: DiscreteObserver, controller_bandwidth: float, dampin
     return ChannelLoop(sys, observer, float(controller_bandwidth), float(damping))
 
 
-def loop_from_scenario(scenario, *, controller_bandwidth: float | None = None,
-                       observer_bandwidth: float | None = None, observer=None) -> ChannelLoop:  # fmt: skip
+def loop_from_scenario(
+    scenario, *, controller_bandwidth: float | None = None, observer_bandwidth: float | None = None, observer=None
+) -> ChannelLoop:
     """The channel loop of a scenario's FBADRC (its gains, sample time and observer)."""
     g = scenario.gains
     if observer is None:
@@ -414,8 +415,9 @@ class SteadyStatePrediction:
         }
 
 
-def predict(loop: ChannelLoop, disturbance_x, disturbance_y, noise_xy: float = 0.0,
-            times=None) -> SteadyStatePrediction:  # fmt: skip
+def predict(
+    loop: ChannelLoop, disturbance_x, disturbance_y, noise_xy: float = 0.0, times=None
+) -> SteadyStatePrediction:
     """Predict FBADRC's steady-state errors for winds on x and y and white noise on y_k.
 
     ``times`` [s]: the sample instants a metric averages over (e.g. ``t >= metrics.after``);
@@ -448,11 +450,19 @@ def predict(loop: ChannelLoop, disturbance_x, disturbance_y, noise_xy: float = 0
         else:
             peak = math.hypot(px.dc, py.dc)
     return SteadyStatePrediction(
-        x=px, y=py, noise_xy=float(noise_xy), noise_gain=ng["nu"], noise_error_gain=ng["error"],
-        rmse=math.sqrt(rd * rd + noise_e2), rmse_disturbance=rd, max_error=peak,
-        tau_rmse_x=math.sqrt(tx * tx + nt2), tau_rmse_y=math.sqrt(ty * ty + nt2),
-        command_noise=noise_xy * ng["nu"], rmse_steady=math.sqrt(steady * steady + noise_e2),
-    )  # fmt: skip
+        x=px,
+        y=py,
+        noise_xy=float(noise_xy),
+        noise_gain=ng["nu"],
+        noise_error_gain=ng["error"],
+        rmse=math.sqrt(rd * rd + noise_e2),
+        rmse_disturbance=rd,
+        max_error=peak,
+        tau_rmse_x=math.sqrt(tx * tx + nt2),
+        tau_rmse_y=math.sqrt(ty * ty + nt2),
+        command_noise=noise_xy * ng["nu"],
+        rmse_steady=math.sqrt(steady * steady + noise_e2),
+    )
 
 
 def metric_times(scenario) -> np.ndarray:
@@ -467,8 +477,9 @@ def predict_scenario(scenario, noise_xy: float = 0.0, *, window: bool = True, **
     ``rmse`` predicts ``rmse_after`` as the simulator measures it.
     """
     loop = loop_from_scenario(scenario, **loop_kwargs)
-    return predict(loop, scenario.disturbance_x, scenario.disturbance_y, noise_xy,
-                   metric_times(scenario) if window else None)  # fmt: skip
+    return predict(
+        loop, scenario.disturbance_x, scenario.disturbance_y, noise_xy, metric_times(scenario) if window else None
+    )
 
 
 def min_speed_along_reference(scenario, t0: float | None = None) -> float:
@@ -488,25 +499,32 @@ def min_speed_along_reference(scenario, t0: float | None = None) -> float:
     return float(np.min(np.hypot(vx, vy)) / math.hypot(1.0 + sl.mu_t, sl.mu_s))
 
 
-def model_caveats(scenario, controller_bandwidth: float | None = None,
-                  observer_bandwidth: float | None = None) -> list[str]:  # fmt: skip
+def model_caveats(
+    scenario, controller_bandwidth: float | None = None, observer_bandwidth: float | None = None
+) -> list[str]:
     """Where the scenario leaves the linear channel model, one sentence each (empty: none)."""
     out = []
     sl = scenario.slip
     if sl.mu_t or sl.mu_s or sl.mu_w:
-        out.append(f"slip (25) is not in the linear model (mu = {sl.mu_t:g}, {sl.mu_s:g}, {sl.mu_w:g}): "
-                   "it adds (S - I) nu and mu_w v^2 terms to tau; the prediction is approximate")  # fmt: skip
+        out.append(
+            f"slip (25) is not in the linear model (mu = {sl.mu_t:g}, {sl.mu_s:g}, {sl.mu_w:g}): "
+            "it adds (S - I) nu and mu_w v^2 terms to tau; the prediction is approximate"
+        )
     vmin = min_speed_along_reference(scenario)
     if vmin < 2.0 * scenario.gains.v_min:
-        out.append(f"the speed the reference needs against the wind drops to {vmin:.3g} m/s "
-                   f"(v_min = {scenario.gains.v_min:g}): B_r^-1 is regularised there")  # fmt: skip
+        out.append(
+            f"the speed the reference needs against the wind drops to {vmin:.3g} m/s "
+            f"(v_min = {scenario.gains.v_min:g}): B_r^-1 is regularised there"
+        )
     g = scenario.gains.controller_bandwidth if controller_bandwidth is None else controller_bandwidth
     wo = scenario.gains.observer_bandwidth if observer_bandwidth is None else observer_bandwidth
     n = observer_for(scenario.observer, wo, scenario.sample_time).order
     settle = (n + 6) / wo + 6 / g  # rough: n-fold observer poles at -w_o, then the double pole at -gamma_c
     if scenario.metrics.after < settle:
-        out.append(f"metrics.after = {scenario.metrics.after:g} s is short against the settling time ~{settle:.2g} s "
-                   f"((n + 6)/w_o + 6/gamma_c, n = {n}): start-up transients count in rmse_after")  # fmt: skip
+        out.append(
+            f"metrics.after = {scenario.metrics.after:g} s is short against the settling time ~{settle:.2g} s "
+            f"((n + 6)/w_o + 6/gamma_c, n = {n}): start-up transients count in rmse_after"
+        )
     return out
 
 

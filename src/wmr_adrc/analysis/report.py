@@ -77,8 +77,12 @@ def candidate_observers(scenario) -> dict:
 
 def _same(a: dict, b: dict) -> bool:
     def norm(d):
-        return (d.get("kind", "leso"), d.get("form", "current"), d.get("degree", 1 if d.get("kind") == "gpi" else 0),
-                tuple(d.get("frequency", ())))  # fmt: skip
+        return (
+            d.get("kind", "leso"),
+            d.get("form", "current"),
+            d.get("degree", 1 if d.get("kind") == "gpi" else 0),
+            tuple(d.get("frequency", ())),
+        )
 
     return norm(a) == norm(b)
 
@@ -92,8 +96,9 @@ def _with_observer(scenario, obs: dict):
     return scenario_from_dict(d, scenario.base_dir)
 
 
-def compare_observers(scenario, noise_xy: float = 0.0, *, simulate: bool = True,
-                      record: bool = False) -> list[ObserverRow]:  # fmt: skip
+def compare_observers(
+    scenario, noise_xy: float = 0.0, *, simulate: bool = True, record: bool = False
+) -> list[ObserverRow]:
     """Predicted and (optionally) simulated figures of each candidate observer at the scenario's w_o.
 
     ``record`` keeps each run's time series (``row.result``) for the estimate figure.
@@ -114,12 +119,26 @@ def compare_observers(scenario, noise_xy: float = 0.0, *, simulate: bool = True,
         if simulate:
             res = run(s, "fbadrc", record=record)
             m = res.metrics
-            measured = {k: m.get(k) for k in ("status", "rmse_after", "max_error_after", "tau_rmse_after_x",
-                                               "tau_rmse_after_y")}  # fmt: skip
-        rows.append(ObserverRow(label, obs, loop.observer.order, tuple(gains), {
-            "rmse_after": pr.rmse, "max_error_after": pr.max_error,
-            "tau_rmse_after_x": pr.tau_rmse_x, "tau_rmse_after_y": pr.tau_rmse_y,
-        }, pr.noise_gain, measured, res if record else None))  # fmt: skip
+            measured = {
+                k: m.get(k) for k in ("status", "rmse_after", "max_error_after", "tau_rmse_after_x", "tau_rmse_after_y")
+            }
+        rows.append(
+            ObserverRow(
+                label,
+                obs,
+                loop.observer.order,
+                tuple(gains),
+                {
+                    "rmse_after": pr.rmse,
+                    "max_error_after": pr.max_error,
+                    "tau_rmse_after_x": pr.tau_rmse_x,
+                    "tau_rmse_after_y": pr.tau_rmse_y,
+                },
+                pr.noise_gain,
+                measured,
+                res if record else None,
+            )
+        )
     return rows
 
 
@@ -127,19 +146,24 @@ def observer_responses(scenario) -> dict:
     """label -> ChannelResponse of each candidate observer over the default frequency grid."""
     om = default_omega(scenario.sample_time, lo=0.05, n=300)
     om = om[om <= max(200.0, 20 * max(wind_frequencies(scenario) or [1.0]))]
-    return {label: channel_response(loop_from_scenario(_with_observer(scenario, obs)), om)
-            for label, obs in candidate_observers(scenario).items()}  # fmt: skip
+    return {
+        label: channel_response(loop_from_scenario(_with_observer(scenario, obs)), om)
+        for label, obs in candidate_observers(scenario).items()
+    }
 
 
 def comparison_table(rows, w_o: float) -> str:
     """Plain-text table of :func:`compare_observers`."""
+
     def f(v, spec=".4g"):
         return "-" if v is None else format(v, spec)
 
     ws = [w for w, _, _ in rows[0].gain_at] if rows else []
     freq_head = "".join(f" {'|th/t|@' + format(w, 'g'):>10} {'phase':>7}" for w in ws)
-    head = (f"{'observer (w_o = ' + format(w_o, 'g') + ')':<22} {'n':>2}{freq_head} {'pred rmse':>10} {'sim rmse':>10}"
-            f" {'pred tau_x':>10} {'sim tau_x':>9} {'pred tau_y':>10} {'sim tau_y':>9} {'noise gain':>10}")  # fmt: skip
+    head = (
+        f"{'observer (w_o = ' + format(w_o, 'g') + ')':<22} {'n':>2}{freq_head} {'pred rmse':>10} {'sim rmse':>10}"
+        f" {'pred tau_x':>10} {'sim tau_x':>9} {'pred tau_y':>10} {'sim tau_y':>9} {'noise gain':>10}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
         fr = "".join(f" {m:>10.3f} {p:>7.1f}" for _, m, p in r.gain_at)

@@ -25,8 +25,9 @@ def closed_loop_matrix(controller_bandwidth: float, observer_bandwidth: float, d
     return M
 
 
-def closed_loop_eigenvalues(controller_bandwidth: float, observer_bandwidth: float, damping: float = 1.0,
-                            axes: int = 2) -> np.ndarray:  # fmt: skip
+def closed_loop_eigenvalues(
+    controller_bandwidth: float, observer_bandwidth: float, damping: float = 1.0, axes: int = 2
+) -> np.ndarray:
     """Eigenvalues of the error dynamics (54)-(55), ``axes`` channels (x then y).
 
     With damping 1 they are ``-gamma_c`` (double) and ``-Gamma_o`` (triple) per axis. The

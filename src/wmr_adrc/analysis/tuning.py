@@ -61,7 +61,6 @@ class TuningRound:
     measured: dict | None
 
 
-
 @dataclass(frozen=True)
 class TuningResult:
     """Grid, recommendation and verification of :func:`tune`."""
@@ -107,8 +106,9 @@ class TuningResult:
             "meets_target": self.meets_target,
             "recommendation": pt(self.recommendation),
             "measured": self.measured,
-            "rounds": [{"design_target": r.design_target, "point": pt(r.point), "measured": r.measured}
-                       for r in self.rounds],  # fmt: skip
+            "rounds": [
+                {"design_target": r.design_target, "point": pt(r.point), "measured": r.measured} for r in self.rounds
+            ],
         }
 
 
@@ -153,19 +153,31 @@ def tradeoff(scenario, noise_xy: float = 0.0, controller_bandwidths=None, observ
                 pts.append(TuningPoint(g, w, math.inf, math.inf, math.inf, math.inf, math.inf, math.inf, rho))
                 continue
             pr = predict(loop, scenario.disturbance_x, scenario.disturbance_y, noise_xy, times)
-            pts.append(TuningPoint(g, w, pr.rmse, pr.rmse_disturbance, pr.max_error,
-                                   math.hypot(pr.tau_rmse_x, pr.tau_rmse_y) / math.sqrt(2), pr.noise_gain,
-                                   pr.command_noise, rho))  # fmt: skip
+            pts.append(
+                TuningPoint(
+                    g,
+                    w,
+                    pr.rmse,
+                    pr.rmse_disturbance,
+                    pr.max_error,
+                    math.hypot(pr.tau_rmse_x, pr.tau_rmse_y) / math.sqrt(2),
+                    pr.noise_gain,
+                    pr.command_noise,
+                    rho,
+                )
+            )
     return tuple(pts)
 
 
 def recommend(points, design_target: float, max_command_noise: float | None = None) -> TuningPoint | None:
     """The admissible point with the least noise gain meeting the design target (None if none)."""
     ok = [
-        p for p in points
-        if p.stable and p.predicted_rmse <= design_target
+        p
+        for p in points
+        if p.stable
+        and p.predicted_rmse <= design_target
         and (max_command_noise is None or p.command_noise <= max_command_noise)
-    ]  # fmt: skip
+    ]
     if not ok:
         return None
     return min(ok, key=lambda p: (p.noise_gain, p.observer_bandwidth, p.controller_bandwidth))
@@ -178,9 +190,18 @@ def tuned_scenario(scenario, point: TuningPoint):
     return scenario.replace(gains=g)
 
 
-def tune(scenario, target: float, noise_xy: float | None = None, *, max_command_noise: float | None = None,
-         margin: float = 0.8, controller_bandwidths=None, observer_bandwidths=None, verify: bool = True,
-         rounds: int = 6) -> TuningResult:  # fmt: skip
+def tune(
+    scenario,
+    target: float,
+    noise_xy: float | None = None,
+    *,
+    max_command_noise: float | None = None,
+    margin: float = 0.8,
+    controller_bandwidths=None,
+    observer_bandwidths=None,
+    verify: bool = True,
+    rounds: int = 6,
+) -> TuningResult:
     """Recommend (gamma_c, w_o) for FBADRC on ``scenario`` so that rmse_after <= target.
 
     Parameters
@@ -236,8 +257,11 @@ def tune(scenario, target: float, noise_xy: float | None = None, *, max_command_
         # missed: the model under-predicted (slip, v ~ 0, a transient still running at
         # metrics.after). Drop this pair and every pair slower in both bandwidths, and
         # lower the design target by the ratio seen (at most 4x per round).
-        cands = [q for q in cands if not (q.controller_bandwidth <= p.controller_bandwidth
-                                          and q.observer_bandwidth <= p.observer_bandwidth)]  # fmt: skip
+        cands = [
+            q
+            for q in cands
+            if not (q.controller_bandwidth <= p.controller_bandwidth and q.observer_bandwidth <= p.observer_bandwidth)
+        ]
         ratio = (m / p.predicted_rmse) if m is not None and p.predicted_rmse > 0 else 2.0
         design = min(design, max(design / 4.0, 0.9 * target / max(ratio, 1e-9)))
     return TuningResult(target, float(noise_xy), margin, max_command_noise, pts, tuple(out), verify)

@@ -53,8 +53,29 @@ STATUSES = ("ok", "diverged", "invalid")
 
 # ------------------------------------------------------------------ compiled driver
 @njit(cache=True, nogil=True)
-def run_many(SP, SI, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI,
-             OGNU, OGY, OTAU, obs_id, M):  # fmt: skip
+def run_many(
+    SP,
+    SI,
+    CP,
+    CS,
+    REF,
+    ref_id,
+    SIGX,
+    SIGY,
+    DTAB,
+    dtab_id,
+    NOISE,
+    noise_id,
+    noise_rows,
+    OP,
+    OQ,
+    OPHI,
+    OGNU,
+    OGY,
+    OTAU,
+    obs_id,
+    M,
+):
     """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[len(kernel.M)]).
 
     Per run i: ``SP[i]``, ``SI[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
@@ -66,9 +87,20 @@ def run_many(SP, SI, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, nois
     rec = np.zeros((0, len(K.REC)))
     for i in range(SP.shape[0]):
         o = obs_id[i]
-        K.run_closed_loop(SP[i], SI[i], CP[i], CS[i].copy(), REF[ref_id[i]], SIGX[i], SIGY[i], DTAB[dtab_id[i]],
-                          NOISE[noise_id[i], : noise_rows[i]], (OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o]),
-                          rec, M[i])  # fmt: skip
+        K.run_closed_loop(
+            SP[i],
+            SI[i],
+            CP[i],
+            CS[i].copy(),
+            REF[ref_id[i]],
+            SIGX[i],
+            SIGY[i],
+            DTAB[dtab_id[i]],
+            NOISE[noise_id[i], : noise_rows[i]],
+            (OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o]),
+            rec,
+            M[i],
+        )
 
 
 def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
@@ -112,8 +144,9 @@ def _run_same_order(runs: list) -> np.ndarray:
     REF = _stack([refs[k] for k in rk])
     DTAB = _stack([dtabs[k] if dtabs[k].shape[0] else np.zeros((1, *dtabs[k].shape[1:])) for k in dk])
     obs = [obss[k] for k in ok]
-    OP, OQ, OPHI, OGNU, OGY, OTAU = (np.ascontiguousarray([getattr(o, f) for o in obs])
-                                     for f in ("P", "q", "Phi", "g_nu", "g_y", "tau_out"))  # fmt: skip
+    OP, OQ, OPHI, OGNU, OGY, OTAU = (
+        np.ascontiguousarray([getattr(o, f) for o in obs]) for f in ("P", "q", "Phi", "g_nu", "g_y", "tau_out")
+    )
     ref_id = np.array([ri[v.ref_key] for v, _ in runs], dtype=np.int64)
     dtab_id = np.array([di[v.dtab_key] for v, _ in runs], dtype=np.int64)
     obs_id = np.array([oi[v.obs_key] for v, _ in runs], dtype=np.int64)
@@ -121,8 +154,29 @@ def _run_same_order(runs: list) -> np.ndarray:
     noise_id = np.array([ni[v.noise_key] for v, _ in runs], dtype=np.int64)
     noise_rows = np.array([v.noise.shape[0] for v, _ in runs], dtype=np.int64)
     M = np.zeros((n, len(K.M)))
-    run_many(SP, SI, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI, OGNU,
-             OGY, OTAU, obs_id, M)  # fmt: skip
+    run_many(
+        SP,
+        SI,
+        CP,
+        CS,
+        REF,
+        ref_id,
+        SIGX,
+        SIGY,
+        DTAB,
+        dtab_id,
+        NOISE,
+        noise_id,
+        noise_rows,
+        OP,
+        OQ,
+        OPHI,
+        OGNU,
+        OGY,
+        OTAU,
+        obs_id,
+        M,
+    )
     return M
 
 
@@ -131,8 +185,20 @@ def _record_run(var, c: int, decimate: int) -> dict:
     N = int(var.si[K.SI.n_samples])
     rec = np.zeros((N, len(K.REC)))
     m = np.zeros(len(K.M))
-    K.run_closed_loop(var.sp, var.si, var.cps[c], var.cs.copy(), var.ref, var.sigx, var.sigy, var.dtab, var.noise,
-                      var.obs.as_tuple(), rec, m)  # fmt: skip
+    K.run_closed_loop(
+        var.sp,
+        var.si,
+        var.cps[c],
+        var.cs.copy(),
+        var.ref,
+        var.sigx,
+        var.sigy,
+        var.dtab,
+        var.noise,
+        var.obs.as_tuple(),
+        rec,
+        m,
+    )
     n = int(m[K.M.ndone])
     return {col: rec[:n:decimate, i].copy() for i, col in enumerate(K.REC_COLUMNS)}
 
@@ -286,20 +352,30 @@ def _prepare(study: Study, out: Path, resume: bool) -> set[int]:
         except (OSError, ValueError):
             old = {}
         if not resume:
-            raise ConfigError(f"--out: {out} already holds a study ({old.get('name', '?')}); "
-                              f"use --resume to complete it or choose another directory")  # fmt: skip
+            raise ConfigError(
+                f"--out: {out} already holds a study ({old.get('name', '?')}); "
+                f"use --resume to complete it or choose another directory"
+            )
         if old.get("fingerprint") != fp:
-            raise ConfigError(f"--resume: {out} holds a different study ({old.get('name', '?')}, "
-                              f"fingerprint {old.get('fingerprint')}, this one {fp})")  # fmt: skip
+            raise ConfigError(
+                f"--resume: {out} holds a different study ({old.get('name', '?')}, "
+                f"fingerprint {old.get('fingerprint')}, this one {fp})"
+            )
         for f in (out / "runs").glob("chunk-*.parquet"):
             done.add(int(f.stem.split("-")[1]))
     elif any((out / "runs").glob("chunk-*.parquet")):
         raise ConfigError(f"--out: {out}/runs holds results without a study.json; choose another directory")
     for tmp in list((out / "runs").glob(".*.tmp")) + list((out / "series").glob(".*.tmp")):
         tmp.unlink()
-    info = {"name": study.name, "fingerprint": fp, "n_variants": study.n_variants, "n_runs": study.n_runs,
-            "n_chunks": study.n_chunks, "variants_per_chunk": study.variants_per_chunk,
-            "study": study.to_dict()}  # fmt: skip
+    info = {
+        "name": study.name,
+        "fingerprint": fp,
+        "n_variants": study.n_variants,
+        "n_runs": study.n_runs,
+        "n_chunks": study.n_chunks,
+        "variants_per_chunk": study.variants_per_chunk,
+        "study": study.to_dict(),
+    }
     tmp = manifest.with_name(".study.json.tmp")
     tmp.write_text(json.dumps(info, indent=1, default=repr) + "\n")
     os.replace(tmp, manifest)
@@ -378,8 +454,13 @@ def _dask_connect(scheduler: str | None, workers: int):
         except OSError as exc:
             raise ConfigError(f"--scheduler: cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
     # no dashboard, and its HTTP server (started anyway, dask/distributed#7207) on a free port, not 8787
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+    )
     return Client(cluster), cluster
 
 
@@ -409,9 +490,17 @@ class StudyResult:
     ran_runs: int
 
 
-def run_study(study: Study, out: str | Path, *, engine: str = "local", workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False, progress: bool | None = None,
-              figures: bool = True) -> StudyResult:  # fmt: skip
+def run_study(
+    study: Study,
+    out: str | Path,
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool | None = None,
+    figures: bool = True,
+) -> StudyResult:
     """Run (or complete, with ``resume``) a study into the directory ``out``.
 
     Parameters
@@ -449,9 +538,16 @@ def run_study(study: Study, out: str | Path, *, engine: str = "local", workers: 
 
     from tqdm import tqdm
 
-    bar = tqdm(total=study.n_runs, initial=sum(runs_in(c) for c in done), unit="run", delay=2.0,
-               disable=(None if progress is None else not progress), file=sys.stderr, dynamic_ncols=True,
-               desc=study.name)  # fmt: skip
+    bar = tqdm(
+        total=study.n_runs,
+        initial=sum(runs_in(c) for c in done),
+        unit="run",
+        delay=2.0,
+        disable=(None if progress is None else not progress),
+        file=sys.stderr,
+        dynamic_ncols=True,
+        desc=study.name,
+    )
     t0 = time.perf_counter()
     ran = 0
     chunks = _local_chunks(study, todo, workers) if conn is None else _dask_chunks(study, todo, *conn)
@@ -488,8 +584,10 @@ def summary_table(table: pa.Table, study: Study | None = None, metric: str | Non
     status = np.asarray(table.column("status").to_pylist(), dtype=object)
     vals = table.column(metric).to_numpy(zero_copy_only=False).astype(float)
     names = list(study.controllers) if study else sorted(set(ctrl))
-    head = (f"{'controller':<10} {'runs':>7} {'ok':>7} {'diverged':>9} {'invalid':>8} {'success':>8}"
-            f" {metric + ' median':>18} {'p90':>10} {'max':>10}")  # fmt: skip
+    head = (
+        f"{'controller':<10} {'runs':>7} {'ok':>7} {'diverged':>9} {'invalid':>8} {'success':>8}"
+        f" {metric + ' median':>18} {'p90':>10} {'max':>10}"
+    )
     lines = [head, "-" * len(head)]
     for c in names:
         sel = ctrl == c
@@ -497,11 +595,16 @@ def summary_table(table: pa.Table, study: Study | None = None, metric: str | Non
         counts = {s: int(np.sum(sel & (status == s))) for s in STATUSES}
         ok = vals[sel & (status == "ok")]
         ok = ok[np.isfinite(ok)]
-        stats = [f"{np.median(ok):>18.4f}", f"{np.quantile(ok, 0.9):>10.4f}", f"{ok.max():>10.4f}"] if ok.size else [
-            f"{'-':>18}", f"{'-':>10}", f"{'-':>10}"]  # fmt: skip
+        stats = (
+            [f"{np.median(ok):>18.4f}", f"{np.quantile(ok, 0.9):>10.4f}", f"{ok.max():>10.4f}"]
+            if ok.size
+            else [f"{'-':>18}", f"{'-':>10}", f"{'-':>10}"]
+        )
         rate = 100.0 * counts["ok"] / n if n else math.nan
-        lines.append(f"{c:<10} {n:>7} {counts['ok']:>7} {counts['diverged']:>9} {counts['invalid']:>8} "
-                     f"{rate:>7.1f}%" + " " + " ".join(stats))  # fmt: skip
+        lines.append(
+            f"{c:<10} {n:>7} {counts['ok']:>7} {counts['diverged']:>9} {counts['invalid']:>8} "
+            f"{rate:>7.1f}%" + " " + " ".join(stats)
+        )
     return "\n".join(lines)
 
 

@@ -287,7 +287,7 @@ def _param(i: int, d: dict, where: str) -> Param:
         if k not in allowed:
             raise ConfigError(f"{where}param[{i}].{k}: unknown key (allowed: {', '.join(allowed)})")
     if ("key" in d) == ("keys" in d):
-        raise ConfigError(f"{where}param[{i}]: give exactly one of key = \"...\" or keys = [...]")
+        raise ConfigError(f'{where}param[{i}]: give exactly one of key = "..." or keys = [...]')
     keys = [d["key"]] if "key" in d else d["keys"]
     if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
         raise ConfigError(f"{where}param[{i}].keys: must be a non-empty list of dotted keys")
@@ -329,8 +329,19 @@ def _param(i: int, d: dict, where: str) -> Param:
     return Param(name, tuple(keys), kind, (), (a, b))
 
 
-STUDY_KEYS = ("name", "scenario", "controllers", "seed", "samples", "chunk_size", "set", "param", "output",
-              "max_runs", "max_steps")  # fmt: skip
+STUDY_KEYS = (
+    "name",
+    "scenario",
+    "controllers",
+    "seed",
+    "samples",
+    "chunk_size",
+    "set",
+    "param",
+    "output",
+    "max_runs",
+    "max_steps",
+)
 #: default bound on a study's runs (variants x controllers); raise it with ``max_runs`` or ``--max-runs``
 MAX_RUNS = 1_000_000
 #: bytes a run takes in memory, an estimate: its results row (about 30 columns) and its share of the draws
@@ -374,10 +385,14 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
         bound = integer(f"{where}max_runs", key_bound, minimum=1)
     variants, runs = study_size(d, n_controllers, where)
     if runs > bound:
-        raise ConfigError(f"{where}study size: {variants:,} variants x {n_controllers} controllers = {runs:,} runs "
-                          f"(about {runs * RUN_BYTES / 2**30:.3g} GiB of results) exceeds max_runs = {bound:,}; "
-                          f"raise it with max_runs = N in the study file or --max-runs N")  # fmt: skip
+        raise ConfigError(
+            f"{where}study size: {variants:,} variants x {n_controllers} controllers = {runs:,} runs "
+            f"(about {runs * RUN_BYTES / 2**30:.3g} GiB of results) exceeds max_runs = {bound:,}; "
+            f"raise it with max_runs = N in the study file or --max-runs N"
+        )
     return bound
+
+
 OUTPUT_KEYS = ("metric", "heatmap", "record", "decimate")
 
 
@@ -410,13 +425,16 @@ def check_steps(d: dict, runs: int, scn, max_steps: int | None, where: str = "")
     steps = study_steps(d, runs, scn)
     if steps > bound:
         hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
-        raise ConfigError(f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples = "
-                          f"{steps:.3g} steps exceeds max_steps = {bound:.3g} (about {hours:.3g} h at 13 M "
-                          f"steps/s); raise it with max_steps = N in the study file or --max-steps N")  # fmt: skip
+        raise ConfigError(
+            f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples = "
+            f"{steps:.3g} steps exceeds max_steps = {bound:.3g} (about {hours:.3g} h at 13 M "
+            f"steps/s); raise it with max_steps = N in the study file or --max-steps N"
+        )
 
 
-def study_from_table(d: dict, base_dir: Path = Path("."), source: str = "", max_runs: int | None = None,
-                     max_steps: int | None = None) -> Study:  # fmt: skip
+def study_from_table(
+    d: dict, base_dir: Path = Path("."), source: str = "", max_runs: int | None = None, max_steps: int | None = None
+) -> Study:
     """Validate a parsed study TOML table and build the :class:`Study`.
 
     ``max_runs`` (default: the file's ``max_runs`` key, else :data:`MAX_RUNS`) bounds the
@@ -554,8 +572,9 @@ def _check_values(study: Study, where: str) -> None:
         for v in probes:
             try:
                 with BUILD_LOCK:
-                    scenario_from_dict(apply_overrides(study.base, {k: v for k in p.keys}), study.base_dir,
-                                       reference=ref)  # fmt: skip
+                    scenario_from_dict(
+                        apply_overrides(study.base, {k: v for k in p.keys}), study.base_dir, reference=ref
+                    )
             except ConfigError as exc:
                 msg = str(exc)
                 named = msg.split(":", 1)[0]
@@ -570,10 +589,20 @@ def study_from_dict(d: dict) -> Study:
         Param(p["name"], tuple(p["keys"]), p["kind"], tuple(p["values"]), tuple(p["spec"])) for p in d["params"]
     )
     return Study(
-        name=d["name"], base=d["base"], base_dir=Path(d["base_dir"]), controllers=tuple(d["controllers"]),
-        params=params, samples=d["samples"], seed=d["seed"], chunk_size=d["chunk_size"], metric=d["metric"],
-        heatmap=tuple(d["heatmap"]), record=tuple(d["record"]), decimate=d["decimate"], source=d["source"],
-    )  # fmt: skip
+        name=d["name"],
+        base=d["base"],
+        base_dir=Path(d["base_dir"]),
+        controllers=tuple(d["controllers"]),
+        params=params,
+        samples=d["samples"],
+        seed=d["seed"],
+        chunk_size=d["chunk_size"],
+        metric=d["metric"],
+        heatmap=tuple(d["heatmap"]),
+        record=tuple(d["record"]),
+        decimate=d["decimate"],
+        source=d["source"],
+    )
 
 
 def builtin_study_path(name: str) -> Path:

@@ -162,8 +162,11 @@ class VariantBuilder:
         dtab_key = (
             tuple(f for s in scn.disturbance_x.sinusoids for f in s[1:]),
             tuple(f for s in scn.disturbance_y.sinusoids for f in s[1:]),
-            scn.n_samples, scn.substeps, scn.dt, scn.sample_time,
-        )  # fmt: skip
+            scn.n_samples,
+            scn.substeps,
+            scn.dt,
+            scn.sample_time,
+        )
         dtab = self._dtabs.get_or(dtab_key, lambda: disturbance_table_of(scn, sigx, sigy))
         sn = scn.sensor
         noisy = sn.noise_xy != 0.0 or sn.noise_theta_deg != 0.0

@@ -21,25 +21,35 @@ def write_analysis(scenario, out: Path, *, figures: bool = True, noise_xy: float
 
     rows = compare_observers(scenario, noise_xy, record=figures)
     w_o = scenario.gains.observer_bandwidth
-    write_json(out / "analysis.json", {
-        "observer_bandwidth": w_o, "controller_bandwidth": scenario.gains.controller_bandwidth,
-        "sample_time": scenario.sample_time, "noise_xy": noise_xy,
-        "wind_frequencies": wind_frequencies(scenario), "observers": [r.as_dict() for r in rows],
-        "model_caveats": model_caveats(scenario),
-    })  # fmt: skip
+    write_json(
+        out / "analysis.json",
+        {
+            "observer_bandwidth": w_o,
+            "controller_bandwidth": scenario.gains.controller_bandwidth,
+            "sample_time": scenario.sample_time,
+            "noise_xy": noise_xy,
+            "wind_frequencies": wind_frequencies(scenario),
+            "observers": [r.as_dict() for r in rows],
+            "model_caveats": model_caveats(scenario),
+        },
+    )
     own = channel_response(loop_from_scenario(scenario), default_omega(scenario.sample_time))
     write_csv(out / "frequency.csv", *own.rows())
     files = ["analysis.json", "frequency.csv"]
     if figures:
         from wmr_adrc.plotting.frequency import plot_channel_response, plot_estimates
 
-        fig = plot_channel_response(observer_responses(scenario), marks=wind_frequencies(scenario),
-                                    title=f"{scenario.name}: flat channel under FBADRC, w_o = {w_o:g} rad/s, "
-                                          f"T = {scenario.sample_time:g} s")  # fmt: skip
+        fig = plot_channel_response(
+            observer_responses(scenario),
+            marks=wind_frequencies(scenario),
+            title=f"{scenario.name}: flat channel under FBADRC, w_o = {w_o:g} rad/s, T = {scenario.sample_time:g} s",
+        )
         fig.savefig(out / "frequency.png", dpi=110)
         t1 = scenario.duration
-        fig = plot_estimates({r.label: r.result for r in rows if r.result is not None},
-                             window=(max(scenario.metrics.after, t1 - 4.0), t1))  # fmt: skip
+        fig = plot_estimates(
+            {r.label: r.result for r in rows if r.result is not None},
+            window=(max(scenario.metrics.after, t1 - 4.0), t1),
+        )
         fig.savefig(out / "estimates.png", dpi=110)
         files += ["frequency.png", "estimates.png"]
     caveats = model_caveats(scenario)

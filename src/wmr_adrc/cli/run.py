@@ -21,13 +21,24 @@ def add_parser(sub):
     p.add_argument("scenario", help="built-in name (paper) or a TOML file")
     p.add_argument("--out", help="output directory (default out/NAME)")
     p.add_argument("--controllers", help="comma-separated subset, e.g. fsmc,fbadrc")
-    p.add_argument("--plant", choices=PLANT_KINDS,
-                   help="the plant to close the loop on (overrides [plant] kind): the paper's kinematics or MuJoCo")
+    p.add_argument(
+        "--plant",
+        choices=PLANT_KINDS,
+        help="the plant to close the loop on (overrides [plant] kind): the paper's kinematics or MuJoCo",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--analysis", action="store_true",
-                   help="add the observer analysis: frequency responses, observers compared (table, figures)")
-    p.add_argument("--max-memory", type=float, default=MAX_MEMORY_GIB, metavar="GIB",
-                   help=f"refuse a run whose records need more than this (default {MAX_MEMORY_GIB:g} GiB)")
+    p.add_argument(
+        "--analysis",
+        action="store_true",
+        help="add the observer analysis: frequency responses, observers compared (table, figures)",
+    )
+    p.add_argument(
+        "--max-memory",
+        type=float,
+        default=MAX_MEMORY_GIB,
+        metavar="GIB",
+        help=f"refuse a run whose records need more than this (default {MAX_MEMORY_GIB:g} GiB)",
+    )
     p.set_defaults(func=run)
 
 
@@ -40,8 +51,15 @@ def write_json(path: Path, data) -> None:
 
 def results_table(metrics: dict) -> str:
     """A plain-text table of the main metrics, one row per controller."""
-    cols = ["rmse", "rmse_after", "max_error_after", "final_error", "control_effort", "peak_wheel_speed",
-            "saturation_fraction"]
+    cols = [
+        "rmse",
+        "rmse_after",
+        "max_error_after",
+        "final_error",
+        "control_effort",
+        "peak_wheel_speed",
+        "saturation_fraction",
+    ]
     head = f"{'controller':<10} {'status':<9}" + "".join(f" {c:>16}" for c in cols)
     lines = [head, "-" * len(head)]
     for name, m in metrics.items():
@@ -61,9 +79,11 @@ def check_run_size(scenario, n_controllers: int, max_gib: float) -> None:
     n = scenario.n_samples
     need = n * REC_SIZE * 8 * n_controllers
     if need > max_gib * 2**30:
-        raise ConfigError(f"duration: {scenario.duration:g} s at sample_time {scenario.sample_time:g} s is {n:,} "
-                          f"samples; recording them for {n_controllers} controller(s) needs {need / 2**30:.3g} GiB, "
-                          f"more than --max-memory {max_gib:g} GiB")  # fmt: skip
+        raise ConfigError(
+            f"duration: {scenario.duration:g} s at sample_time {scenario.sample_time:g} s is {n:,} "
+            f"samples; recording them for {n_controllers} controller(s) needs {need / 2**30:.3g} GiB, "
+            f"more than --max-memory {max_gib:g} GiB"
+        )
 
 
 def install(tmp: Path, out: Path) -> None:
@@ -127,13 +147,13 @@ def run(args) -> int:
             from wmr_adrc.cli.analysis_output import write_analysis
 
             sensor = getattr(scenario, "sensor", None)  # measurement noise, where the scenario has it
-            files, analysis = write_analysis(scenario, tmp, figures=not args.no_figures,
-                                             noise_xy=float(getattr(sensor, "noise_xy", 0.0) or 0.0))
+            files, analysis = write_analysis(
+                scenario, tmp, figures=not args.no_figures, noise_xy=float(getattr(sensor, "noise_xy", 0.0) or 0.0)
+            )
             figures = [*figures, *(tmp / f for f in files)]
         install(tmp, out)
     s = scenario
-    print(f"scenario {s.name}: {s.duration:g} s, dt {s.dt:g} s, sample_time {s.sample_time:g} s, "
-          f"plant {s.plant.kind}")
+    print(f"scenario {s.name}: {s.duration:g} s, dt {s.dt:g} s, sample_time {s.sample_time:g} s, plant {s.plant.kind}")
     print(results_table(metrics))
     if analysis:
         print(analysis)

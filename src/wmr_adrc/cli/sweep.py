@@ -15,17 +15,29 @@ def add_parser(sub):
     p = sub.add_parser("sweep", help="run a parameter study (built-in name or study TOML file)")
     p.add_argument("study", help="built-in study (paper-robustness) or a study TOML file")
     p.add_argument("--out", help="output directory (default out/sweep-NAME)")
-    p.add_argument("--engine", choices=("local", "dask"), default="local",
-                   help="local threads (default) or a Dask distributed cluster")  # fmt: skip
+    p.add_argument(
+        "--engine",
+        choices=("local", "dask"),
+        default="local",
+        help="local threads (default) or a Dask distributed cluster",
+    )
     p.add_argument("--scheduler", help="address of an existing Dask scheduler (with --engine dask)")
     p.add_argument("--workers", type=int, help="local threads, or workers of a local Dask cluster (default: cores)")
     p.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
     p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--max-runs", type=int, metavar="N",
-                   help="refuse a study of more runs than this (default: the study's max_runs, else 1,000,000)")
-    p.add_argument("--max-steps", type=int, metavar="N",
-                   help="refuse a study of more controller samples than this (default: max_steps, else 1e11)")
+    p.add_argument(
+        "--max-runs",
+        type=int,
+        metavar="N",
+        help="refuse a study of more runs than this (default: the study's max_runs, else 1,000,000)",
+    )
+    p.add_argument(
+        "--max-steps",
+        type=int,
+        metavar="N",
+        help="refuse a study of more controller samples than this (default: max_steps, else 1e11)",
+    )
     p.set_defaults(func=run)
 
 
@@ -77,14 +89,26 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path("out") / f"sweep-{study.name}"
     workers = args.workers or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
     est = estimate_wall_time(study, workers)
-    print(f"study {study.name}: {study.n_variants} variants x {len(study.controllers)} controllers = "
-          f"{study.n_runs} runs; estimated wall time {_duration(est)} on {workers} worker(s)", flush=True)  # fmt: skip
-    res = run_study(study, out, engine=args.engine, workers=args.workers, scheduler=args.scheduler,
-                    resume=args.resume, progress=False if args.no_progress else None,
-                    figures=not args.no_figures)  # fmt: skip
+    print(
+        f"study {study.name}: {study.n_variants} variants x {len(study.controllers)} controllers = "
+        f"{study.n_runs} runs; estimated wall time {_duration(est)} on {workers} worker(s)",
+        flush=True,
+    )
+    res = run_study(
+        study,
+        out,
+        engine=args.engine,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        progress=False if args.no_progress else None,
+        figures=not args.no_figures,
+    )
     rate = res.ran_runs / res.elapsed if res.elapsed > 0 else 0.0
-    print(f"study {study.name}: {study.n_variants} variants x {len(study.controllers)} controllers = "
-          f"{study.n_runs} runs; ran {res.ran_runs} in {res.elapsed:.1f} s ({rate:.0f} runs/s)")  # fmt: skip
+    print(
+        f"study {study.name}: {study.n_variants} variants x {len(study.controllers)} controllers = "
+        f"{study.n_runs} runs; ran {res.ran_runs} in {res.elapsed:.1f} s ({rate:.0f} runs/s)"
+    )
     print(res.summary)
     print(f"wrote {out}/runs/*.parquet, summary.txt" + ("" if args.no_figures else ", figures/"))
     return 0

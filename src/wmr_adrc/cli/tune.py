@@ -25,18 +25,27 @@ def add_parser(sub):
     p = sub.add_parser("tune", help="recommend controller/observer bandwidths for a target error")
     p.add_argument("scenario", help="built-in name (paper) or a TOML file")
     p.add_argument("--target", type=float, required=True, help="target rmse_after [m]")
-    p.add_argument("--noise-xy", type=float, default=None,
-                   help="measurement noise std on x and y [m] (default: the scenario's sensor.noise_xy, else 0)")
-    p.add_argument("--max-command-noise", type=float, default=None,
-                   help="bound on the std of nu caused by the noise [m/s^2]")
-    p.add_argument("--controller-bandwidth", type=str, default=None,
-                   help="comma-separated gamma_c values to search [rad/s] (default: 0.5..3 x the scenario's)")
+    p.add_argument(
+        "--noise-xy",
+        type=float,
+        default=None,
+        help="measurement noise std on x and y [m] (default: the scenario's sensor.noise_xy, else 0)",
+    )
+    p.add_argument(
+        "--max-command-noise", type=float, default=None, help="bound on the std of nu caused by the noise [m/s^2]"
+    )
+    p.add_argument(
+        "--controller-bandwidth",
+        type=str,
+        default=None,
+        help="comma-separated gamma_c values to search [rad/s] (default: 0.5..3 x the scenario's)",
+    )
     p.add_argument("--observer-bandwidth-max", type=float, default=None, help="upper end of the w_o grid [rad/s]")
     p.add_argument("--margin", type=float, default=0.8, help="design for margin x target first (default 0.8)")
     p.add_argument("--no-verify", action="store_true", help="do not simulate the recommendation")
     p.add_argument("--out", help="output directory (default out/NAME-tune)")
     p.add_argument("--no-figures", action="store_true", help="skip the trade-off figure")
-    p.set_defaults(func=run)  # fmt: skip
+    p.set_defaults(func=run)
 
 
 def _floats(key: str, text: str) -> list[float]:
@@ -76,19 +85,26 @@ def report(result, scenario) -> str:
     for i, r in enumerate(result.rounds, 1):
         m = r.measured.get("rmse_after") if r.measured else None
         p = r.point
-        lines.append(f"{i:>5} {r.design_target:>8.4g} {p.controller_bandwidth:>8.4g} {p.observer_bandwidth:>8.4g} "
-                     f"{p.predicted_rmse:>10.4g} {_fmt(m):>10} {p.noise_gain:>11.4g}")  # fmt: skip
+        lines.append(
+            f"{i:>5} {r.design_target:>8.4g} {p.controller_bandwidth:>8.4g} {p.observer_bandwidth:>8.4g} "
+            f"{p.predicted_rmse:>10.4g} {_fmt(m):>10} {p.noise_gain:>11.4g}"
+        )
     rec = result.recommendation
     if rec is None:
         lines.append("no pair of the grid is predicted to meet the target")
-        ok = [p for p in result.points if p.stable and (result.max_command_noise is None
-                                                        or p.command_noise <= result.max_command_noise)]  # fmt: skip
+        ok = [
+            p
+            for p in result.points
+            if p.stable and (result.max_command_noise is None or p.command_noise <= result.max_command_noise)
+        ]
         if ok:
             b = min(ok, key=lambda p: p.predicted_rmse)
-            lines.append(f"best predicted within the bounds: rmse_after {b.predicted_rmse:.4g} m at"
-                         f" controller_bandwidth = {b.controller_bandwidth:g},"
-                         f" observer_bandwidth = {b.observer_bandwidth:.4g}"
-                         f" (command noise {b.command_noise:.4g} m/s^2)")  # fmt: skip
+            lines.append(
+                f"best predicted within the bounds: rmse_after {b.predicted_rmse:.4g} m at"
+                f" controller_bandwidth = {b.controller_bandwidth:g},"
+                f" observer_bandwidth = {b.observer_bandwidth:.4g}"
+                f" (command noise {b.command_noise:.4g} m/s^2)"
+            )
         return "\n".join(lines)
     m = result.measured or {}
     tau_m = None
@@ -133,14 +149,31 @@ def run(args) -> int:
         lo = min(base[0], args.observer_bandwidth_max / 2)
         omegas = np.logspace(math.log10(lo), math.log10(args.observer_bandwidth_max), 48)
     out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-tune"
-    result = tune(scenario, args.target, args.noise_xy, max_command_noise=args.max_command_noise, margin=args.margin,
-                  controller_bandwidths=gammas, observer_bandwidths=omegas, verify=not args.no_verify)  # fmt: skip
+    result = tune(
+        scenario,
+        args.target,
+        args.noise_xy,
+        max_command_noise=args.max_command_noise,
+        margin=args.margin,
+        controller_bandwidths=gammas,
+        observer_bandwidths=omegas,
+        verify=not args.no_verify,
+    )
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"--out: cannot create {out}: {exc.strerror}") from None
-    fields = ["controller_bandwidth", "observer_bandwidth", "predicted_rmse", "rmse_disturbance", "max_error",
-              "tau_rmse", "noise_gain", "command_noise", "spectral_radius"]  # fmt: skip
+    fields = [
+        "controller_bandwidth",
+        "observer_bandwidth",
+        "predicted_rmse",
+        "rmse_disturbance",
+        "max_error",
+        "tau_rmse",
+        "noise_gain",
+        "command_noise",
+        "spectral_radius",
+    ]
     write_csv(out / "tradeoff.csv", fields, [[getattr(p, f) for f in fields] for p in result.points])
     write_json(out / "tune.json", result.as_dict())
     written = ["tune.json", "tradeoff.csv"]

@@ -27,7 +27,9 @@ CONTROLLER_KINDS = dict(zip(KIND._fields, KIND))
 #: Controller parameter vector ``cp`` (float64[len(CP)]). ``kind``, ``singularity`` and
 #: ``eso_req`` are small integer codes: they ride in the float vector (exact) so that the
 #: real-time controller keeps one flat float buffer.
-CP = layout("CP", """
+CP = layout(
+    "CP",
+    """
     kind          # CONTROLLER_KINDS code
     lam1 lam2     # lambda_1 = gamma_c^2, lambda_2 = 2 xi gamma_c  (22)
     beta k        # FSMC surface slope beta (57)-(58) and switching gain k (59)
@@ -40,11 +42,14 @@ CP = layout("CP", """
     max_v max_w   # |v| <= max_v [m/s], |w| <= max_w [rad/s]
     r b           # wheel radius, half track [m]
     eso_req       # 1: feed the ESO B_r u_requested (no anti-windup; for comparison only)
-""")
+""",
+)
 CP_SIZE = len(CP)
 
 #: Per-sample output vector ``out`` of :func:`controller_step` (float64[len(OUT)]).
-OUT = layout("OUT", """
+OUT = layout(
+    "OUT",
+    """
     u1 u2                           # applied (u1, u2) = (v', w)
     nu1 nu2                         # the flat accelerations B_r u applied (14)
     v v_next                        # v over this sample and at the next one (13)
@@ -52,7 +57,8 @@ OUT = layout("OUT", """
     zy_pos zy_vel tau_hat_y         # and of y
     saturated                       # 1.0 when the actuator stage changed the request
     u1_req u2_req                   # (u1, u2) requested by the law
-""")
+""",
+)
 OUT_SIZE = len(OUT)
 
 #: One reference row ``ref`` (float64[len(REF)]): flat outputs and derivatives at a sample.

@@ -47,8 +47,10 @@ from wmr_adrc.errors import ConfigError
 from wmr_adrc.observers.eso import DiscreteObserver, ackermann_gain, design_eso
 from wmr_adrc.validation import number
 
-_UNOBSERVABLE = ("observer.frequency: the disturbance model is not observable at this sample time "
-                 "(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?")
+_UNOBSERVABLE = (
+    "observer.frequency: the disturbance model is not observable at this sample time "
+    "(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?"
+)
 
 #: ``[observer] kind`` values.
 OBSERVER_KINDS = ("leso", "gpi", "resonant")
@@ -109,8 +111,9 @@ def _scaled_zoh(degree: int, frequencies, T: float):
     return E[:n, :n], E[:n, n], Ds
 
 
-def design_internal_model(bandwidth: float, sample_time: float, form: str = "current", degree: int = 0,
-                          frequencies=()) -> DiscreteObserver:  # fmt: skip
+def design_internal_model(
+    bandwidth: float, sample_time: float, form: str = "current", degree: int = 0, frequencies=()
+) -> DiscreteObserver:
     """Sampled internal-model ESO: exact ZOH of the model, all poles at exp(-w_o T).
 
     Parameters
@@ -153,12 +156,20 @@ def design_internal_model(bandwidth: float, sample_time: float, form: str = "cur
     if current:
         P = I - np.outer(L, C)
         return DiscreteObserver(P, L.copy(), Ad @ P, Bd, Ad @ L, tau_out, form, float(bandwidth), T, L)
-    return DiscreteObserver(I.copy(), np.zeros(n), Ad - np.outer(L, C), Bd, L.copy(), tau_out, form,
-                            float(bandwidth), T, L)  # fmt: skip
+    return DiscreteObserver(
+        I.copy(), np.zeros(n), Ad - np.outer(L, C), Bd, L.copy(), tau_out, form, float(bandwidth), T, L
+    )
 
 
-def design_observer(kind: str, bandwidth: float, sample_time: float, form: str = "current", degree: int = 0,
-                    frequencies=(), half_gain: bool = False) -> DiscreteObserver:  # fmt: skip
+def design_observer(
+    kind: str,
+    bandwidth: float,
+    sample_time: float,
+    form: str = "current",
+    degree: int = 0,
+    frequencies=(),
+    half_gain: bool = False,
+) -> DiscreteObserver:
     """The observer of ``[observer] kind``: the paper's LESO, a GPI observer or a resonant ESO.
 
     ``leso`` is the paper's ESO of :func:`~wmr_adrc.observers.eso.design_eso` (unchanged);
@@ -212,8 +223,15 @@ def observer_for(spec, bandwidth: float, sample_time: float) -> DiscreteObserver
     Memoised (a design takes milliseconds, a study loads 1e5 variants): the returned
     object's arrays are read-only.
     """
-    return _designed(spec.kind, float(bandwidth), float(sample_time), spec.form, spec.degree,
-                     tuple(spec.frequency), bool(spec.half_gain))  # fmt: skip
+    return _designed(
+        spec.kind,
+        float(bandwidth),
+        float(sample_time),
+        spec.form,
+        spec.degree,
+        tuple(spec.frequency),
+        bool(spec.half_gain),
+    )
 
 
 __all__ = [

@@ -118,8 +118,17 @@ class PhysicsModel:
     def loop_arrays(self):
         """``(step, m_address, d_address, qpos, qvel, ctrl, actuator_force, xfrc_applied, gravity)``."""
         m, d = self.model, self.data
-        return (c_mj_step(), m._address, d._address, d.qpos, d.qvel, d.ctrl, d.actuator_force, d.xfrc_applied,
-                m.opt.gravity)  # fmt: skip
+        return (
+            c_mj_step(),
+            m._address,
+            d._address,
+            d.qpos,
+            d.qvel,
+            d.ctrl,
+            d.actuator_force,
+            d.xfrc_applied,
+            m.opt.gravity,
+        )
 
     def write(self, path: str | Path) -> Path:
         """Write the MJCF this model was built from (``robot.xml``)."""

@@ -46,20 +46,93 @@ from wmr_adrc.jit import njit
 from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
 
 COLUMNS = (
-    "t", "x", "y", "theta", "v", "w", "omega_r", "omega_l",
-    "x_ref", "y_ref", "error_x", "error_y", "error",
-    "u1", "u2", "nu1", "nu2",
-    "zx_pos", "zx_vel", "tau_hat_x", "zy_pos", "zy_vel", "tau_hat_y",
-    "tau_x", "tau_y",
-    "x_meas", "y_meas", "theta_meas", "saturated",
-    "v_meas", "w_meas", "omega_r_meas", "omega_l_meas", "torque_r", "torque_l",
-    "slip_forward", "slip_lateral", "slip_yaw", "slip_ratio_r", "slip_ratio_l",
-    "floor_x", "floor_y",
-)  # fmt: skip
-(C_T, C_X, C_Y, C_TH, C_V, C_W, C_WR, C_WL, C_XREF, C_YREF, C_EX, C_EY, C_E, C_U1, C_U2, C_NU1, C_NU2,
- C_ZX, C_ZX_VEL, C_TAUH_X, C_ZY, C_ZY_VEL, C_TAUH_Y, C_TAU_X, C_TAU_Y, C_XM, C_YM, C_THM, C_SAT,
- C_VMEAS, C_WMEAS, C_WR_MEAS, C_WL_MEAS, C_TQ_R, C_TQ_L, C_SLIP_F, C_SLIP_L, C_SLIP_Y, C_SR_R, C_SR_L,
- C_FLOOR_X, C_FLOOR_Y) = range(len(COLUMNS))  # fmt: skip
+    "t",
+    "x",
+    "y",
+    "theta",
+    "v",
+    "w",
+    "omega_r",
+    "omega_l",
+    "x_ref",
+    "y_ref",
+    "error_x",
+    "error_y",
+    "error",
+    "u1",
+    "u2",
+    "nu1",
+    "nu2",
+    "zx_pos",
+    "zx_vel",
+    "tau_hat_x",
+    "zy_pos",
+    "zy_vel",
+    "tau_hat_y",
+    "tau_x",
+    "tau_y",
+    "x_meas",
+    "y_meas",
+    "theta_meas",
+    "saturated",
+    "v_meas",
+    "w_meas",
+    "omega_r_meas",
+    "omega_l_meas",
+    "torque_r",
+    "torque_l",
+    "slip_forward",
+    "slip_lateral",
+    "slip_yaw",
+    "slip_ratio_r",
+    "slip_ratio_l",
+    "floor_x",
+    "floor_y",
+)
+(
+    C_T,
+    C_X,
+    C_Y,
+    C_TH,
+    C_V,
+    C_W,
+    C_WR,
+    C_WL,
+    C_XREF,
+    C_YREF,
+    C_EX,
+    C_EY,
+    C_E,
+    C_U1,
+    C_U2,
+    C_NU1,
+    C_NU2,
+    C_ZX,
+    C_ZX_VEL,
+    C_TAUH_X,
+    C_ZY,
+    C_ZY_VEL,
+    C_TAUH_Y,
+    C_TAU_X,
+    C_TAU_Y,
+    C_XM,
+    C_YM,
+    C_THM,
+    C_SAT,
+    C_VMEAS,
+    C_WMEAS,
+    C_WR_MEAS,
+    C_WL_MEAS,
+    C_TQ_R,
+    C_TQ_L,
+    C_SLIP_F,
+    C_SLIP_L,
+    C_SLIP_Y,
+    C_SR_R,
+    C_SR_L,
+    C_FLOOR_X,
+    C_FLOOR_Y,
+) = range(len(COLUMNS))
 N_COLUMNS = len(COLUMNS)
 
 #: ground speed [m/s] below which a wheel's slip ratio divides by this floor instead (at rest the ratio is 0/0)
@@ -206,8 +279,37 @@ def upright(qpos):
 
 # nogil: runs in threads proceed in parallel (each on its own MjData; mj_step needs no GIL)
 @njit(nogil=True)
-def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0, cp, cs, ref, delta, noise,
-                obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau, zh, work, out, pi, floor, rec, st):  # fmt: skip
+def closed_loop(
+    step,
+    ma,
+    da,
+    qpos,
+    qvel,
+    ctrl,
+    act_force,
+    xfrc,
+    gravity,
+    pp,
+    th0,
+    cp,
+    cs,
+    ref,
+    delta,
+    noise,
+    obs_P,
+    obs_q,
+    obs_Phi,
+    obs_gnu,
+    obs_gy,
+    obs_tau,
+    zh,
+    work,
+    out,
+    pi,
+    floor,
+    rec,
+    st,
+):
     """Run ``pp[PP_NSAMPLES]`` controller samples; one row of ``rec`` (N, N_COLUMNS) per sample.
 
     ``th0``: the start heading (the continuous heading is unwrapped from it);
@@ -233,8 +335,13 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
         # flat velocity over the ground: floor-frame velocity + floor velocity
         fx = qvel[0] + (delta[k * n_sub, 0] if floor_mode else 0.0)
         fy = qvel[1] + (delta[k * n_sub, 1] if floor_mode else 0.0)
-        if not (abs(x) < DIVERGENCE_LIMIT and abs(y) < DIVERGENCE_LIMIT and abs(qvel[0]) < DIVERGENCE_LIMIT
-                and abs(qvel[1]) < DIVERGENCE_LIMIT and upright(qpos) > 0.5):  # fmt: skip
+        if not (
+            abs(x) < DIVERGENCE_LIMIT
+            and abs(y) < DIVERGENCE_LIMIT
+            and abs(qvel[0]) < DIVERGENCE_LIMIT
+            and abs(qvel[1]) < DIVERGENCE_LIMIT
+            and upright(qpos) > 0.5
+        ):
             st[ST_STATUS] = 1.0
             st[ST_TFAIL] = t
             return
@@ -251,8 +358,21 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
             my += noise[k, 1]
             mth += noise[k, 2]
         # the previous command as sent (v, w) starts the actuator stage's rate limit
-        controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref[k], out[OUT.v], out[OUT.u2],
-                           (obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau), zh, work, out)  # fmt: skip
+        controller_step_cs(
+            cp,
+            cs,
+            mx,
+            my,
+            np.cos(mth),
+            np.sin(mth),
+            ref[k],
+            out[OUT.v],
+            out[OUT.u2],
+            (obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau),
+            zh,
+            work,
+            out,
+        )
         u1 = out[OUT.u1]
         u2 = out[OUT.u2]
         if not (np.isfinite(u1) and np.isfinite(u2)):
@@ -328,7 +448,23 @@ def open_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0,
         row[C_FLOOR_Y] = floor[1]
         if k == N - 1:
             break
-        advance(step, ma, da, qvel, ctrl, xfrc, gravity, pp, delta, k * n_sub, targets[k, 0], targets[k + 1, 0],
-                targets[k, 1], targets[k + 1, 1], pi, floor)  # fmt: skip
+        advance(
+            step,
+            ma,
+            da,
+            qvel,
+            ctrl,
+            xfrc,
+            gravity,
+            pp,
+            delta,
+            k * n_sub,
+            targets[k, 0],
+            targets[k + 1, 0],
+            targets[k, 1],
+            targets[k + 1, 1],
+            pi,
+            floor,
+        )
         row[C_TQ_R] = act_force[0]
         row[C_TQ_L] = act_force[1]

@@ -41,8 +41,9 @@ def disturbance_at_steps(scenario, n_steps: int, h: float) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([scenario.disturbance_x(t), scenario.disturbance_y(t)]))
 
 
-def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | None = None,
-                     out_dir: str | Path | None = None) -> SimulationResult:  # fmt: skip
+def simulate_physics(
+    scenario, controller: str = "fbadrc", physics: Physics | None = None, out_dir: str | Path | None = None
+) -> SimulationResult:
     """Close the loop of ``controller`` on the MuJoCo robot of ``scenario.robot`` and ``physics``.
 
     Parameters
@@ -101,9 +102,14 @@ def simulate_physics(scenario, controller: str = "fbadrc", physics: Physics | No
     diverged = st[L.ST_STATUS] != 0.0 or _mujoco_unstable(pm)
     metrics = physics_metrics(series, scenario, controller, diverged, float(st[L.ST_TFAIL]) if diverged else None)
     metrics["wall_s"] = wall
-    res = SimulationResult(controller=controller, signals=series, metrics=metrics, scenario_name=scenario.name,
-                           sample_time=scenario.sample_time,
-                           extra={"robot_xml": pm.xml, "physics": physics, "plant": "mujoco"})  # fmt: skip
+    res = SimulationResult(
+        controller=controller,
+        signals=series,
+        metrics=metrics,
+        scenario_name=scenario.name,
+        sample_time=scenario.sample_time,
+        extra={"robot_xml": pm.xml, "physics": physics, "plant": "mujoco"},
+    )
     if out_dir is not None:
         write_run(res, pm, out_dir)
     return res
@@ -126,12 +132,18 @@ def physics_metrics(series: dict, scenario, controller: str, diverged: bool, t_f
         return out
     s, fb = series, controller == "fbadrc"
     out = metrics_from_trajectory(
-        s["t"], np.vstack([s["x"], s["y"]]), np.vstack([s["x_ref"], s["y_ref"]]), after=scenario.metrics.after,
-        sample_time=scenario.sample_time, inputs=np.vstack([s["u1"], s["u2"]]), commands=np.vstack([s["v"], s["w"]]),
-        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]), saturated=s["saturated"],
+        s["t"],
+        np.vstack([s["x"], s["y"]]),
+        np.vstack([s["x_ref"], s["y_ref"]]),
+        after=scenario.metrics.after,
+        sample_time=scenario.sample_time,
+        inputs=np.vstack([s["u1"], s["u2"]]),
+        commands=np.vstack([s["v"], s["w"]]),
+        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]),
+        saturated=s["saturated"],
         tau=np.vstack([s["tau_x"], s["tau_y"]]) if fb else None,
         tau_hat=np.vstack([s["tau_hat_x"], s["tau_hat_y"]]) if fb else None,
-    )  # fmt: skip
+    )
     sr = np.concatenate([s["slip_ratio_r"], s["slip_ratio_l"]])
     out["slip_ratio_rms"] = float(np.sqrt(np.mean(sr**2)))
     out["slip_ratio_max"] = float(np.max(np.abs(sr)))
@@ -156,8 +168,9 @@ def write_run(res: SimulationResult, pm: PhysicsModel, out_dir: str | Path) -> N
     tmp.replace(path)
 
 
-def drive_wheels(robot, physics: Physics, targets, sample_time: float, *, pose=(0.0, 0.0, 0.0),
-                 disturbance=None) -> dict:  # fmt: skip
+def drive_wheels(
+    robot, physics: Physics, targets, sample_time: float, *, pose=(0.0, 0.0, 0.0), disturbance=None
+) -> dict:
     """Open loop: wheel-speed targets (N, 2) [rad/s, right then left] at the samples, ramped in between.
 
     The robot starts at rest at ``pose`` (x, y, theta) unless the first targets are

@@ -28,8 +28,12 @@ CURVE_LABELS = {
 }
 
 
-def plot_channel_response(responses: dict, curves=("tau_hat/tau", "error/wind", "nu/noise"), marks=(),
-                          title: str = "Flat channel under FBADRC (sampled)"):  # fmt: skip
+def plot_channel_response(
+    responses: dict,
+    curves=("tau_hat/tau", "error/wind", "nu/noise"),
+    marks=(),
+    title: str = "Flat channel under FBADRC (sampled)",
+):
     """Bode-style figure: one column per curve, magnitude above phase.
 
     Parameters
@@ -92,8 +96,15 @@ def plot_tradeoff(result, *, title: str | None = None):
         a2.plot(rec.observer_bandwidth, rec.noise_gain, "o", color="tab:red", ms=8)
         m = result.measured
         if m and m.get("rmse_after") is not None:
-            a1.plot(rec.observer_bandwidth, m["rmse_after"], "x", color="tab:red", ms=10, mew=2,
-                    label="recommended (simulated)")  # fmt: skip
+            a1.plot(
+                rec.observer_bandwidth,
+                m["rmse_after"],
+                "x",
+                color="tab:red",
+                ms=10,
+                mew=2,
+                label="recommended (simulated)",
+            )
     a1.set_ylabel("predicted rmse_after [m]")
     a2.set_ylabel("noise gain ||noise -> nu||_2 [1/s^2]")
     a2.set_xlabel("observer bandwidth w_o [rad/s]")
@@ -105,8 +116,6 @@ def plot_tradeoff(result, *, title: str | None = None):
     a1.legend(fontsize=8, loc="best")
     fig.suptitle(title or "FBADRC tuning: error against noise amplification")
     return fig
-
-
 
 
 def plot_estimates(results: dict, axis: str = "x", window: tuple[float, float] | None = None):

@@ -95,15 +95,41 @@ def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", c
     im = None
     for ax, c, (med, rate) in zip(axes[0], names, grids):
         ext = _extent(xc), _extent(yc)
-        ax.add_patch(Rectangle((ext[0][0], ext[1][0]), ext[0][1] - ext[0][0], ext[1][1] - ext[1][0],
-                                   hatch="xx", fill=False, ec="0.6", lw=0, zorder=0))  # fmt: skip
-        im = ax.imshow(med, origin="lower", aspect="auto", extent=(*ext[0], *ext[1]), vmin=vmin, vmax=vmax,
-                       cmap="viridis", interpolation="nearest", zorder=1)  # fmt: skip
+        ax.add_patch(
+            Rectangle(
+                (ext[0][0], ext[1][0]),
+                ext[0][1] - ext[0][0],
+                ext[1][1] - ext[1][0],
+                hatch="xx",
+                fill=False,
+                ec="0.6",
+                lw=0,
+                zorder=0,
+            )
+        )
+        im = ax.imshow(
+            med,
+            origin="lower",
+            aspect="auto",
+            extent=(*ext[0], *ext[1]),
+            vmin=vmin,
+            vmax=vmax,
+            cmap="viridis",
+            interpolation="nearest",
+            zorder=1,
+        )
         for j in range(yc.size):
             for i in range(xc.size):
                 if np.isfinite(rate[j, i]) and rate[j, i] < 1.0:
-                    ax.text(xc[i], yc[j], f"{100 * rate[j, i]:.0f}%", ha="center", va="center", fontsize=7,
-                            color="w" if np.isfinite(med[j, i]) else "k")  # fmt: skip
+                    ax.text(
+                        xc[i],
+                        yc[j],
+                        f"{100 * rate[j, i]:.0f}%",
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color="w" if np.isfinite(med[j, i]) else "k",
+                    )
         _ticks(ax.xaxis, xc, np.unique(x).size > MAX_LEVELS, ext[0])
         _ticks(ax.yaxis, yc, np.unique(y).size > MAX_LEVELS, ext[1])
         ax.set_title(LABELS.get(c, c))
@@ -111,8 +137,9 @@ def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", c
         ax.set_ylabel(yparam)
     if im is not None:
         fig.colorbar(im, ax=axes[0].tolist(), label=f"median {metric}")
-    fig.suptitle(f"{metric} over {xparam} x {yparam}  (% in a cell: success rate; hatched: all runs failed)",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        f"{metric} over {xparam} x {yparam}  (% in a cell: success rate; hatched: all runs failed)", fontsize=10
+    )
     return fig
 
 

@@ -11,5 +11,11 @@ it reproduces :func:`~wmr_adrc.simulate` (``examples/realtime_loop.py``).
 from wmr_adrc.realtime.check import ContractError, check_controller
 from wmr_adrc.realtime.controller import BAD_INPUT_POLICIES, Command, RealtimeController, reference_table
 
-__all__ = ["BAD_INPUT_POLICIES", "Command", "ContractError", "RealtimeController", "check_controller",
-           "reference_table"]  # fmt: skip
+__all__ = [
+    "BAD_INPUT_POLICIES",
+    "Command",
+    "ContractError",
+    "RealtimeController",
+    "check_controller",
+    "reference_table",
+]

@@ -71,10 +71,13 @@ def check_controller(scenario, controller: str, *, samples: int = 400, rtol: flo
             step = max(abs(c.omega_r - prev.omega_r), abs(c.omega_l - prev.omega_l))
             if not step <= A * T:
                 _fail("within limits", k, f"wheel-speed step {step!r} > max_wheel_accel T = {A * T!r}")
-        if not (math.isclose(c.v, rec["v"][k], rel_tol=rtol, abs_tol=1e-15)
-                and math.isclose(c.w, rec["w"][k], rel_tol=rtol, abs_tol=1e-15)):  # fmt: skip
-            _fail("reproduces simulate()", k, f"(v, w) = ({c.v!r}, {c.w!r}), simulate ({rec['v'][k]!r}, "
-                  f"{rec['w'][k]!r})")  # fmt: skip
+        if not (
+            math.isclose(c.v, rec["v"][k], rel_tol=rtol, abs_tol=1e-15)
+            and math.isclose(c.w, rec["w"][k], rel_tol=rtol, abs_tol=1e-15)
+        ):
+            _fail(
+                "reproduces simulate()", k, f"(v, w) = ({c.v!r}, {c.w!r}), simulate ({rec['v'][k]!r}, {rec['w'][k]!r})"
+            )
         prev = c
     if first and first[0].v != ic.v:
         _fail("bumpless reset", 0, f"first v {first[0].v!r}, reset with v0 = {ic.v!r}")

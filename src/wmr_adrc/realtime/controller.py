@@ -519,10 +519,20 @@ class RealtimeController:
     True
     """
 
-    def __init__(self, settings, controller: str = "fbadrc", *, form: str | None = None,
-                 half_gain: bool | None = None, on_bad_input: str = "raise", hold_timeout: float = HOLD_TIMEOUT,
-                 max_gap: float = MAX_GAP, rate_tolerance: float = RATE_TOLERANCE, gate: float | None = None,
-                 stop_wheel_accel: float | None = None):  # fmt: skip
+    def __init__(
+        self,
+        settings,
+        controller: str = "fbadrc",
+        *,
+        form: str | None = None,
+        half_gain: bool | None = None,
+        on_bad_input: str = "raise",
+        hold_timeout: float = HOLD_TIMEOUT,
+        max_gap: float = MAX_GAP,
+        rate_tolerance: float = RATE_TOLERANCE,
+        gate: float | None = None,
+        stop_wheel_accel: float | None = None,
+    ):
         if isinstance(settings, Scenario):  # only what the controller knows, and the horizon
             horizon = settings.duration
             settings = settings.controller_settings
@@ -557,8 +567,16 @@ class RealtimeController:
         st[ST_RATE_TOL] = rate_tolerance
         st[ST_GATE] = gate
         st[ST_STOP_ACC] = min(stop_acc, cp[CP.max_wacc])  # inf (an immediate stop) when neither is set
-        arrays = {"cp": cp, "cs": np.zeros(1 + 2 * n), "zh": np.zeros(n), "work": np.zeros(n),
-                  "out": np.zeros(OUT_SIZE), "st": st, "back": np.zeros(1 + 2 * n + OUT_SIZE), "ref": np.zeros(6)}
+        arrays = {
+            "cp": cp,
+            "cs": np.zeros(1 + 2 * n),
+            "zh": np.zeros(n),
+            "work": np.zeros(n),
+            "out": np.zeros(OUT_SIZE),
+            "st": st,
+            "back": np.zeros(1 + 2 * n + OUT_SIZE),
+            "ref": np.zeros(6),
+        }
         arrays.update(zip(("P", "q", "Phi", "gnu", "gy", "tau"), (a.ravel() for a in self.obs.as_tuple())))
         size = H_SIZE + sum(arrays[name].size for name in BUFFER_PARTS)
         self._buf = buf = np.zeros(size)
@@ -599,8 +617,10 @@ class RealtimeController:
         if a.max_w is not None and abs(w0) > a.max_w:
             raise ConfigError(f"reset: w0: |w0| = {abs(w0):g} rad/s exceeds actuator.max_w = {a.max_w:g}")
         if not command_within_limits(self._view["cp"], v0, w0):  # the stage's own exact check
-            raise ConfigError(f"reset: w0: the wheel speeds of (v0, w0) = ({v0!r}, {w0!r}) exceed "
-                              f"actuator.max_wheel_speed = {a.max_wheel_speed!r}")  # fmt: skip
+            raise ConfigError(
+                f"reset: w0: the wheel speeds of (v0, w0) = ({v0!r}, {w0!r}) exceed "
+                f"actuator.max_wheel_speed = {a.max_wheel_speed!r}"
+            )
         V = self._view
         self._init_state(x, y, th, v0)
         V["out"][:] = 0.0
@@ -645,8 +665,20 @@ class RealtimeController:
         if r[0] != 0.0:
             return self._bad(r, tf, mx, my, mth)
         f = int(r[9])
-        return Command(tf, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False, f & FLAG_OFF_RATE != 0, False,
-                       f & FLAG_GATED != 0)  # fmt: skip
+        return Command(
+            tf,
+            r[2],
+            r[3],
+            r[4],
+            r[5],
+            r[6],
+            r[7],
+            r[8] != 0.0,
+            False,
+            f & FLAG_OFF_RATE != 0,
+            False,
+            f & FLAG_GATED != 0,
+        )
 
     def _bad(self, r, t, mx=math.nan, my=math.nan, mth=math.nan) -> Command:
         code = int(r[0])

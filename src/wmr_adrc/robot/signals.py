@@ -62,10 +62,13 @@ def signal_rate(sig, t):
 #: Disturbance table columns: ``DT`` at the sample start t_k, then per plant substep j the
 #: sines at the RK4 stage times: ``dt_stage(j)`` at t_k + j dt + dt/2, ``dt_stage(j) + 1``
 #: at t_k + j dt + dt.
-DT = layout("DT", """
+DT = layout(
+    "DT",
+    """
     sin0    # sin(f t_k + p)
     cos0    # cos(f t_k + p)
-""")
+""",
+)
 
 
 @njit(cache=True, inline="always")

@@ -45,39 +45,50 @@ from wmr_adrc.robot.signals import (
 )
 
 #: Float simulation parameters ``sp`` (float64[len(SP)]).
-SP = layout("SP", """
+SP = layout(
+    "SP",
+    """
     dt              # plant step [s]
     r b             # wheel radius, half track [m]
     mu_t mu_s mu_w  # slip (25)
     x0 y0 theta0 v0 # true start
-""")
+""",
+)
 #: Integer simulation parameters ``si`` (int64[len(SI)]).
-SI = layout("SI", """
+SI = layout(
+    "SI",
+    """
     n_sub       # plant steps per controller sample
     n_samples   # controller samples N
     after       # first sample index counted in the *_after metrics
     delay       # measurement delay [whole controller samples]
     mdiv        # a new measurement every mdiv controller samples (>= 1)
-""")
+""",
+)
 
 #: |x|, |y| or |v| beyond this (or any non-finite value) ends a run as diverged.
 DIVERGENCE_LIMIT = 1.0e6
 
 #: Record columns, one row per controller sample (float64[N, len(REC)]).
-REC = layout("REC", """
+REC = layout(
+    "REC",
+    """
     t x y theta v w omega_r omega_l
     x_ref y_ref error_x error_y error
     u1 u2 nu1 nu2
     zx_pos zx_vel tau_hat_x zy_pos zy_vel tau_hat_y
     tau_x tau_y
     x_meas y_meas theta_meas saturated
-""")
+""",
+)
 REC_COLUMNS = REC._fields
 REC_SIZE = len(REC)
 
 #: Metric accumulators filled by run_closed_loop (float64[len(M)]; status, ndone and
 #: nafter are counts, exact in a float; the array is the batch engine's result row).
-M = layout("M", """
+M = layout(
+    "M",
+    """
     status      # 0 ok, 1 diverged
     tfail       # time of divergence [s]
     ndone       # samples completed
@@ -86,7 +97,8 @@ M = layout("M", """
     final iae ise itae effort tv_v tv_w peak_wheel
     tau_sse_x tau_sse_y         # sum (tau_hat - tau)^2 from SI.after on
     sat         # samples in which the actuator stage limited the command
-""")
+""",
+)
 M_SIZE = len(M)
 # the names M_<FIELD> read by analysis.metrics, derived from M
 for _f in M._fields:
@@ -117,8 +129,24 @@ def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs, rec, m):
     nz = noise if noise.shape[0] >= N else np.zeros((1, 3))
     # ring buffer of measured poses, long enough for delay + hold
     n_hist = si[SI.delay] + max(1, si[SI.mdiv])
-    closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, np.empty(n), np.empty(n), np.zeros(len(OUT)),
-                np.zeros((n_hist, 3)))  # fmt: skip
+    closed_loop(
+        sp,
+        si,
+        cp,
+        cs,
+        ref,
+        sigx,
+        sigy,
+        dtab,
+        nz,
+        obs,
+        rec,
+        m,
+        np.empty(n),
+        np.empty(n),
+        np.zeros(len(OUT)),
+        np.zeros((n_hist, 3)),
+    )
 
 
 # The loop of run_closed_loop, compiled without the runtime's reference counting
@@ -288,13 +316,18 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, zh, work
             dmy = table_value(sigy, dtab, ny0, k, cm, tj + 0.5 * dt)
             d1x = table_value(sigx, dtab, 0, k, cm + 1, tj + dt)
             d1y = table_value(sigy, dtab, ny0, k, cm + 1, tj + dt)
-            x, y, th, v = rk4_step_dist(x, y, th, v, cth, sth, dt, u1, u2, mu_t, mu_s, mu_w, d0x, d0y, dmx, dmy,
-                                        d1x, d1y)  # fmt: skip
+            x, y, th, v = rk4_step_dist(
+                x, y, th, v, cth, sth, dt, u1, u2, mu_t, mu_s, mu_w, d0x, d0y, dmx, dmy, d1x, d1y
+            )
             d0x = d1x
             d0y = d1y
         # any NaN fails these comparisons too
-        if not (abs(x) < DIVERGENCE_LIMIT and abs(y) < DIVERGENCE_LIMIT and abs(th) < DIVERGENCE_LIMIT
-                and abs(v) < DIVERGENCE_LIMIT):  # fmt: skip
+        if not (
+            abs(x) < DIVERGENCE_LIMIT
+            and abs(y) < DIVERGENCE_LIMIT
+            and abs(th) < DIVERGENCE_LIMIT
+            and abs(v) < DIVERGENCE_LIMIT
+        ):
             m[M.status] = 1.0
             m[M.tfail] = (k + 1) * T
             return
@@ -303,6 +336,19 @@ def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, zh, work
 # rk4_step and the disturbance table's functions are the robot model's, re-exported here
 # for the kernel's callers (the batch engine, tests, examples/realtime_loop.py)
 __all__ = [
-    "DIVERGENCE_LIMIT", "DT", "M", "REC", "REC_COLUMNS", "SI", "SP", "closed_loop", "disturbance_table",
-    "dt_stage", "dt_width", "fill_disturbance_table", "rk4_step", "rk4_step_dist", "run_closed_loop",
-]  # fmt: skip
+    "DIVERGENCE_LIMIT",
+    "DT",
+    "M",
+    "REC",
+    "REC_COLUMNS",
+    "SI",
+    "SP",
+    "closed_loop",
+    "disturbance_table",
+    "dt_stage",
+    "dt_width",
+    "fill_disturbance_table",
+    "rk4_step",
+    "rk4_step_dist",
+    "run_closed_loop",
+]

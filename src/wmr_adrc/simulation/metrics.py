@@ -35,9 +35,19 @@ import numpy as np
 from wmr_adrc.simulation import kernel as K
 
 METRIC_KEYS = (
-    "rmse", "rmse_after", "max_error_after", "final_error", "iae", "ise", "itae",
-    "control_effort", "tv_v", "tv_w", "peak_wheel_speed", "saturation_fraction",
-)  # fmt: skip
+    "rmse",
+    "rmse_after",
+    "max_error_after",
+    "final_error",
+    "iae",
+    "ise",
+    "itae",
+    "control_effort",
+    "tv_v",
+    "tv_w",
+    "peak_wheel_speed",
+    "saturation_fraction",
+)
 TAU_KEYS = ("tau_rmse_after_x", "tau_rmse_after_y")
 
 
@@ -198,12 +208,18 @@ def metrics_from_series(series: dict, sample_time: float, after: float, controll
     s = series
     fb = controller == "fbadrc"
     m = metrics_from_trajectory(
-        s["t"], np.vstack([s["x"], s["y"]]), np.vstack([s["x_ref"], s["y_ref"]]), after=after,
-        sample_time=sample_time, inputs=np.vstack([s["u1"], s["u2"]]), commands=np.vstack([s["v"], s["w"]]),
-        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]), saturated=s["saturated"],
+        s["t"],
+        np.vstack([s["x"], s["y"]]),
+        np.vstack([s["x_ref"], s["y_ref"]]),
+        after=after,
+        sample_time=sample_time,
+        inputs=np.vstack([s["u1"], s["u2"]]),
+        commands=np.vstack([s["v"], s["w"]]),
+        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]),
+        saturated=s["saturated"],
         tau=np.vstack([s["tau_x"], s["tau_y"]]) if fb else None,
         tau_hat=np.vstack([s["tau_hat_x"], s["tau_hat_y"]]) if fb else None,
-    )  # fmt: skip
+    )
     m.pop("status")
     m.pop("t_fail")
     return m

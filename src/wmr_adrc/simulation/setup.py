@@ -35,8 +35,14 @@ class ObserverArrays:
     @classmethod
     def from_observers(cls, ox: DiscreteObserver, oy: DiscreteObserver) -> ObserverArrays:
         st = lambda a, b: np.ascontiguousarray(np.stack([a, b]).astype(np.float64))  # noqa: E731
-        return cls(st(ox.P, oy.P), st(ox.q, oy.q), st(ox.Phi, oy.Phi), st(ox.g_nu, oy.g_nu),
-                   st(ox.g_y, oy.g_y), st(ox.tau_out, oy.tau_out))  # fmt: skip
+        return cls(
+            st(ox.P, oy.P),
+            st(ox.q, oy.q),
+            st(ox.Phi, oy.Phi),
+            st(ox.g_nu, oy.g_nu),
+            st(ox.g_y, oy.g_y),
+            st(ox.tau_out, oy.tau_out),
+        )
 
     def as_tuple(self):
         return self.P, self.q, self.Phi, self.g_nu, self.g_y, self.tau_out
@@ -112,8 +118,10 @@ def check_start_speed(scenario, v0: float, key: str = "initial.v", cp: np.ndarra
     if a.max_v is not None and abs(v0) > a.max_v:
         raise ConfigError(f"{key}: start speed |v| = {abs(v0):g} m/s exceeds actuator.max_v = {a.max_v:g}")
     wr, _ = body_to_wheels(float(v0), 0.0, scenario.robot.wheel_radius, scenario.robot.half_track)  # (2)-(3)
-    raise ConfigError(f"{key}: start speed |v| = {abs(v0)!r} m/s needs wheel speed {abs(wr)!r} rad/s, above "
-                      f"actuator.max_wheel_speed = {a.max_wheel_speed!r}")  # fmt: skip
+    raise ConfigError(
+        f"{key}: start speed |v| = {abs(v0)!r} m/s needs wheel speed {abs(wr)!r} rad/s, above "
+        f"actuator.max_wheel_speed = {a.max_wheel_speed!r}"
+    )
 
 
 def sensor_noise(scenario) -> np.ndarray:
@@ -127,6 +135,7 @@ def sensor_noise(scenario) -> np.ndarray:
     z = np.random.default_rng(s.seed).standard_normal((scenario.n_samples, 3))
     z *= np.array([s.noise_xy, s.noise_xy, math.radians(s.noise_theta_deg)])
     return z
+
 
 def observers(scenario) -> ObserverArrays:
     """The sampled ESO of each flat channel, (37)-(41), of the scenario's kind and form."""
@@ -203,8 +212,20 @@ class RunArrays:
     noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) sensor noise or (0, 3)
 
     def kernel_args(self, rec: np.ndarray, m: np.ndarray):
-        return (self.sp, self.si, self.cp, self.cs.copy(), self.ref, self.sigx, self.sigy, self.dtab, self.noise,
-                self.obs.as_tuple(), rec, m)
+        return (
+            self.sp,
+            self.si,
+            self.cp,
+            self.cs.copy(),
+            self.ref,
+            self.sigx,
+            self.sigy,
+            self.dtab,
+            self.noise,
+            self.obs.as_tuple(),
+            rec,
+            m,
+        )
 
 
 def run_arrays(scenario, controller: str, *, ref: np.ndarray | None = None) -> RunArrays:

@@ -124,8 +124,13 @@ class BSplineReference(Reference):
         if self.config is not None:
             return dict(self.config)
         d = self.to_dict()
-        return {"kind": "spline", "degree": d["degree"], "duration": d["duration"], "knots": d["knots"],
-                "coefficients": d["coefficients"]}  # fmt: skip
+        return {
+            "kind": "spline",
+            "degree": d["degree"],
+            "duration": d["duration"],
+            "knots": d["knots"],
+            "coefficients": d["coefficients"],
+        }
 
     # -- file I/O ----------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -117,12 +117,20 @@ class Hermite(Polynomial):
         if self.config is not None:
             return dict(self.config)
         pose = lambda p: [p[0], p[1], math.degrees(p[2])]  # noqa: E731
-        return {"kind": "hermite", "start": pose(self.start), "goal": pose(self.goal),
-                "start_speed": self.start_speed, "goal_speed": self.goal_speed, "duration": self.duration}  # fmt: skip
+        return {
+            "kind": "hermite",
+            "start": pose(self.start),
+            "goal": pose(self.goal),
+            "start_speed": self.start_speed,
+            "goal_speed": self.goal_speed,
+            "duration": self.duration,
+        }
 
     def __repr__(self):
-        return (f"Hermite(start={self.start}, goal={self.goal}, start_speed={self.start_speed}, "
-                f"goal_speed={self.goal_speed}, duration={self.duration})")  # fmt: skip
+        return (
+            f"Hermite(start={self.start}, goal={self.goal}, start_speed={self.start_speed}, "
+            f"goal_speed={self.goal_speed}, duration={self.duration})"
+        )
 
 
 def hermite_reference(start, goal, start_speed: float, goal_speed: float, duration: float) -> Hermite:
