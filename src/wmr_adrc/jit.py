@@ -26,6 +26,7 @@ import sys
 import tempfile
 from collections import namedtuple
 from pathlib import Path
+from typing import Any
 
 import numba
 
@@ -108,7 +109,7 @@ def njit(*args, **kwargs):
     return decorate
 
 
-def layout(name: str, fields: str) -> tuple:
+def layout(name: str, fields: str) -> Any:  # a namedtuple class made at run time (Any for type checkers)
     """A layout: the named tuple ``(0, 1, ..., n-1)`` whose field names are ``fields``.
 
     Parameters

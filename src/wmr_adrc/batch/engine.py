@@ -108,7 +108,7 @@ def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
     shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
     out = np.full((len(arrays), *shape), fill)
     for i, a in enumerate(arrays):
-        out[(i, *(slice(0, n) for n in a.shape))] = a
+        out[(i, *[slice(0, n) for n in a.shape])] = a  # type: ignore[index]
     return out
 
 
@@ -123,7 +123,10 @@ def _run_packed(runs: list) -> np.ndarray:
 
 
 def _run_same_order(runs: list) -> np.ndarray:
-    refs, dtabs, obss, noises = {}, {}, {}, {}
+    refs: dict = {}
+    dtabs: dict = {}
+    obss: dict = {}
+    noises: dict = {}
     for var, _ in runs:
         refs.setdefault(var.ref_key, var.ref)
         dtabs.setdefault(var.dtab_key, var.dtab)

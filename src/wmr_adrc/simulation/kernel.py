@@ -100,10 +100,6 @@ M = layout(
 """,
 )
 M_SIZE = len(M)
-# the names M_<FIELD> read by analysis.metrics, derived from M
-for _f in M._fields:
-    globals()["M_" + _f.upper()] = getattr(M, _f)
-del _f
 
 
 @njit(cache=True)

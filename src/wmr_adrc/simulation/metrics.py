@@ -58,32 +58,32 @@ def after_index(after: float, sample_time: float) -> int:
 
 def metrics_from_accumulators(m: np.ndarray, controller: str) -> dict:
     """Turn the kernel accumulators (float64[M_SIZE]) into the metrics dict."""
-    status = "ok" if m[K.M_STATUS] == 0.0 else "diverged"
-    n = m[K.M_NDONE]
-    na = m[K.M_NAFTER]
-    out: dict = {"status": status, "t_fail": None if status == "ok" else float(m[K.M_TFAIL])}
+    status = "ok" if m[K.M.status] == 0.0 else "diverged"
+    n = m[K.M.ndone]
+    na = m[K.M.nafter]
+    out: dict = {"status": status, "t_fail": None if status == "ok" else float(m[K.M.tfail])}
     if status != "ok":
         out.update({k: None for k in METRIC_KEYS})
         if controller == "fbadrc":
             out.update({k: None for k in TAU_KEYS})
         return out
     out.update(
-        rmse=math.sqrt(m[K.M_SSE] / n),
-        rmse_after=math.sqrt(m[K.M_SSE_AFTER] / na) if na else None,
-        max_error_after=float(m[K.M_MAX_AFTER]) if na else None,
-        final_error=float(m[K.M_FINAL]),
-        iae=float(m[K.M_IAE]),
-        ise=float(m[K.M_ISE]),
-        itae=float(m[K.M_ITAE]),
-        control_effort=float(m[K.M_EFFORT]),
-        tv_v=float(m[K.M_TV_V]),
-        tv_w=float(m[K.M_TV_W]),
-        peak_wheel_speed=float(m[K.M_PEAK_WHEEL]),
-        saturation_fraction=float(m[K.M_SAT] / n),
+        rmse=math.sqrt(m[K.M.sse] / n),
+        rmse_after=math.sqrt(m[K.M.sse_after] / na) if na else None,
+        max_error_after=float(m[K.M.max_after]) if na else None,
+        final_error=float(m[K.M.final]),
+        iae=float(m[K.M.iae]),
+        ise=float(m[K.M.ise]),
+        itae=float(m[K.M.itae]),
+        control_effort=float(m[K.M.effort]),
+        tv_v=float(m[K.M.tv_v]),
+        tv_w=float(m[K.M.tv_w]),
+        peak_wheel_speed=float(m[K.M.peak_wheel]),
+        saturation_fraction=float(m[K.M.sat] / n),
     )
     if controller == "fbadrc":
-        out["tau_rmse_after_x"] = math.sqrt(m[K.M_TAU_SSE_X] / na) if na else None
-        out["tau_rmse_after_y"] = math.sqrt(m[K.M_TAU_SSE_Y] / na) if na else None
+        out["tau_rmse_after_x"] = math.sqrt(m[K.M.tau_sse_x] / na) if na else None
+        out["tau_rmse_after_y"] = math.sqrt(m[K.M.tau_sse_y] / na) if na else None
     return out
 
 

@@ -154,7 +154,7 @@ def simulate(scenario, controller: str = "fbadrc", *, record: bool = True) -> Si
     rec = np.zeros((N if record else 0, K.REC_SIZE))
     m = np.zeros(K.M_SIZE)
     K.run_closed_loop(*ra.kernel_args(rec, m))
-    n_done = int(m[K.M_NDONE])
+    n_done = int(m[K.M.ndone])
     signals = {c: rec[:n_done, i].copy() for i, c in enumerate(K.REC_COLUMNS)} if record else {}
     return SimulationResult(
         controller=controller,
