@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_planner.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
 	$(BIN)/python benchmarks/bench_batch.py --variants 10000 --loop 100 --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
 	$(BIN)/python benchmarks/bench_realtime.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
+	$(BIN)/python benchmarks/bench_physics.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
 	$(BIN)/python benchmarks/report.py $(BENCH_JSON) README.md
 
 clean:

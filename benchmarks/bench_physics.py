@@ -12,18 +12,20 @@ and prints the medians over the repeats with their spread (min - max) and the ra
 the medians (target: <= 2). Scenario: ``paper-hermite`` started on its reference, no slip,
 no disturbance, FBADRC (``--controller`` to change), 1 ms control and physics steps.
 
-Run: ``python benchmarks/bench_physics.py [--repeats 7] [--controller fbadrc] [--json PATH]``.
+Run: ``python benchmarks/bench_physics.py [--samples 7] [--repeats 3] [--controller fbadrc] [--json PATH]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from results import add_arguments, run_and_save
 
 
 def bare_steps(xml_path: Path, n: int = 1000) -> float:
@@ -43,13 +45,11 @@ def bare_steps(xml_path: Path, n: int = 1000) -> float:
     return time.perf_counter() - t0
 
 
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--controller", default="fbadrc", choices=("fbtc", "fsmc", "fbadrc"))
-    ap.add_argument("--json", type=Path, default=None, help="write the results here")
-    a = ap.parse_args(argv)
+UNITS = {"loop_ms_per_sim_s": "ms", "bare_ms_per_1000": "ms", "ratio_bare": "x"}
 
+
+def measure(a) -> dict:
+    """One run: the loop's wall time per simulated second and 1000 bare mj_step, each the median of ``--samples``."""
     from wmr_adrc.physics import simulate_physics
     from wmr_adrc.scenario import load_scenario, scenario_from_dict
 
@@ -66,29 +66,25 @@ def main(argv=None) -> dict:
         simulate_physics(scenario, a.controller, out_dir=tmp)  # compile, write robot.xml
         xml = Path(tmp) / "robot.xml"
         bare_steps(xml, 1000)  # warm up
-        for _ in range(a.repeats):
+        for _ in range(a.samples):
             res = simulate_physics(scenario, a.controller)
             loop.append(res.metrics["wall_s"] / scenario.duration)
             bare.append(bare_steps(xml, 1000))
-    stats = lambda x: {"median": float(np.median(x)), "min": float(np.min(x)), "max": float(np.max(x))}  # noqa: E731
-    out = {
-        "scenario": "paper-hermite (on the reference, no slip, no disturbance)",
-        "controller": a.controller,
-        "repeats": a.repeats,
-        "loop_s_per_sim_s": stats(loop),
-        "bare_s_per_1000": stats(bare),
-    }
-    out["ratio"] = out["loop_s_per_sim_s"]["median"] / out["bare_s_per_1000"]["median"]
-    for label, s in (
-        ("physics loop, one simulated second", out["loop_s_per_sim_s"]),
-        ("1000 bare mj_step from Python", out["bare_s_per_1000"]),
-    ):
-        print(f"{label:35s}: {s['median'] * 1e3:8.2f} ms  ({s['min'] * 1e3:.2f} - {s['max'] * 1e3:.2f})")
-    print(f"ratio (target <= 2)                : {out['ratio']:8.3f}   medians of {a.repeats} repeats")
-    if a.json is not None:
-        a.json.write_text(json.dumps(out, indent=2))
-    return out
+    lm, bm = float(np.median(loop)), float(np.median(bare))
+    print(f"physics loop, one simulated second : {lm * 1e3:8.2f} ms  ({min(loop) * 1e3:.2f} - {max(loop) * 1e3:.2f})")
+    print(f"1000 bare mj_step from Python      : {bm * 1e3:8.2f} ms  ({min(bare) * 1e3:.2f} - {max(bare) * 1e3:.2f})")
+    print(f"ratio (target <= 2)                : {lm / bm:8.3f}   medians of {a.samples} samples")
+    return {"loop_ms_per_sim_s": lm * 1e3, "bare_ms_per_1000": bm * 1e3, "ratio_bare": lm / bm}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=7, help="timed loops (and bare-step loops) per run")
+    ap.add_argument("--controller", default="fbadrc", choices=("fbtc", "fsmc", "fbadrc"))
+    add_arguments(ap)
+    runs = run_and_save("bench_physics", measure, ap.parse_args(argv), UNITS)
+    return 0 if all(r["ratio_bare"] > 0 for r in runs) else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

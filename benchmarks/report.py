@@ -79,12 +79,20 @@ ROWS = {
         else "Monte Carlo, metrics only",
         f"{cell(e, 'wall_s')}, {cell(e, 'msteps_per_s', unit='M controller steps/s')}, "
         f"{cell(e, 'cores_busy', unit='cores busy')}, peak memory {cell(e, 'peak_mb')}",
-        f"`simulate()` looped in Python: {cell(e, 'loop_ms_per_run')}/run ({ratio(e, 'ratio_loop')})",
+        f"`simulate()` looped in Python: {cell(e, 'loop_ms_per_run')}/run ({ratio(e, 'ratio_loop')}); "
+        f"hand-fused kernel of the same loop: time {ratio(e, 'ratio_fused')} of the pipeline's, "
+        f"CPU {ratio(e, 'ratio_fused_cpu')}",
     ),
     "bench_realtime": lambda e: (
         "real-time `update()` (both channels, decoupling, limits)",
         f"{cell(e, 'update_us')} median per call",
         f"pyadrc `StateSpace`, one channel: {cell(e, 'pyadrc_us')} ({ratio(e, 'ratio_pyadrc')})",
+    ),
+    "bench_physics": lambda e: (
+        "MuJoCo plant: one simulated second of the closed loop (1 ms steps)",
+        f"{cell(e, 'loop_ms_per_sim_s')} wall time",
+        f"1000 bare `mj_step` calls from Python: {cell(e, 'bare_ms_per_1000')} (loop / bare {ratio(e, 'ratio_bare')}, "
+        "target <= 2)",
     ),
 }
 
