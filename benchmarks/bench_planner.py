@@ -7,7 +7,7 @@ Solves the Section 5 problem (q(0) = [0, 0, 45 deg] -> q(10) = [3.5, 5, -90 deg]
 - python-control ``control.flatsys.point_to_point``: B-spline basis, SLSQP with
   finite-difference gradients, cost ``v^2 + w^2`` summed at the time points, room and
   obstacles as constraints at the time points;
-- ``wmr_adrc.trajectories.optimal.plan``: CasADi/IPOPT with exact derivatives,
+- ``wmr_adrc.planning.plan``: CasADi/IPOPT with exact derivatives,
   collocation plus refinement on a 1 ms grid.
 
 Both get the same boundary poses and the same fixed boundary speeds (python-control
@@ -122,27 +122,27 @@ def main(argv=None) -> int:
     ap.add_argument("--speeds", type=float, nargs=2, default=(0.5, 0.3), help="fixed boundary speeds [m/s]")
     args = ap.parse_args(argv)
 
-    from wmr_adrc.trajectories import optimal
+    from wmr_adrc import planning
 
     load_before = os.getloadavg()[0]
-    grid = optimal.check_grid(10.0, 1e-3)
-    fixed = optimal.paper_problem(start_speed=args.speeds[0], goal_speed=args.speeds[1])
-    free = optimal.paper_problem()
+    grid = planning.check_grid(10.0, 1e-3)
+    fixed = planning.paper_problem(start_speed=args.speeds[0], goal_speed=args.speeds[1])
+    free = planning.paper_problem()
 
     # ours: the first call builds the NLP (cold); later calls reuse it (warm)
     rows = []
     for label, problem in (("fixed speeds", fixed), ("free speeds (paper default)", free)):
-        optimal._SOLVERS.clear()
+        planning.DEFAULT_CACHE.clear()
         t0 = time.perf_counter()
-        res = optimal.plan(problem)
+        res = planning.plan(problem)
         cold = time.perf_counter() - t0
         times, cpu = [], []
         for _ in range(args.repeat):
             t0, c0 = time.perf_counter(), time.process_time()
-            res = optimal.plan(problem)
+            res = planning.plan(problem)
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
-        pen, room = dense_check(res.reference(grid), problem)
+        pen, room = dense_check(res(grid), problem)
         rows.append(
             (f"wmr_adrc, {label}", statistics.median(times), min(times), statistics.median(cpu), cold, pen, room,
              res.report)

@@ -19,17 +19,17 @@ import numpy as np
 
 
 def random_problem(rng):
-    from wmr_adrc.trajectories.optimal import Circle, PlanningProblem, Rectangle, Room
+    from wmr_adrc.planning import CircleObstacle, PlanningProblem, RectangleObstacle, Room
 
     room = Room(0.0, rng.uniform(4, 8), 0.0, rng.uniform(4, 8))
     obstacles = []
     for _ in range(rng.integers(1, 5)):
         if rng.random() < 0.5:
             centre = (rng.uniform(1, room.xmax - 1), rng.uniform(1, room.ymax - 1))
-            obstacles.append(Circle(centre, rng.uniform(0.2, 0.6)))
+            obstacles.append(CircleObstacle(centre, rng.uniform(0.2, 0.6)))
         else:
             x, y = rng.uniform(1, room.xmax - 2), rng.uniform(1, room.ymax - 2)
-            obstacles.append(Rectangle(x, x + rng.uniform(0.2, 1), y, y + rng.uniform(0.2, 1)))
+            obstacles.append(RectangleObstacle(x, x + rng.uniform(0.2, 1), y, y + rng.uniform(0.2, 1)))
     return PlanningProblem(
         start=(0.5, 0.5, rng.uniform(-math.pi, math.pi)),
         goal=(room.xmax - 0.5, room.ymax - 0.5, rng.uniform(-math.pi, math.pi)),
@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from wmr_adrc.errors import PlanningError
-    from wmr_adrc.trajectories.optimal import plan
+    from wmr_adrc.planning import plan
 
     rng = np.random.default_rng(args.seed)
     times, solved = [], 0

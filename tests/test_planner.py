@@ -17,20 +17,20 @@ from hypothesis import strategies as st
 from scipy.interpolate import splev
 
 from wmr_adrc.errors import ConfigError, PlanningError
-from wmr_adrc.trajectories import PolynomialReference
-from wmr_adrc.trajectories.bspline import SplineReference, clamped_knots
-from wmr_adrc.trajectories.optimal import (
+from wmr_adrc.planning import (
     PAPER_OBSTACLES,
-    Circle,
+    CircleObstacle,
     PlannerOptions,
     PlanningProblem,
-    Rectangle,
+    RectangleObstacle,
     Room,
     paper_problem,
     plan,
-    reference_from_config,
     spline_cost,
 )
+from wmr_adrc.scenario.planning_io import reference_from_config
+from wmr_adrc.trajectories import PolynomialReference
+from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
 
 # ---------------------------------------------------------------------------------------
 # independent evaluation of a saved spline
@@ -54,7 +54,7 @@ def independent(path, step=1e-3):
 
 def distance_to(o, x, y):
     """Distance to an obstacle computed here, not by the planner."""
-    if isinstance(o, Circle):
+    if isinstance(o, CircleObstacle):
         return np.hypot(x - o.center[0], y - o.center[1]) - o.radius
     dx = np.maximum.reduce([o.xmin - x, np.zeros_like(x), x - o.xmax])
     dy = np.maximum.reduce([o.ymin - y, np.zeros_like(y), y - o.ymax])
@@ -89,7 +89,7 @@ def check_path(problem, path):
 def paper_plan(tmp_path_factory):
     problem = paper_problem()
     res = plan(problem)
-    path = res.reference.save(tmp_path_factory.mktemp("paper") / "spline.json")
+    path = res.save(tmp_path_factory.mktemp("paper") / "spline.json")
     return problem, res, path
 
 
@@ -127,7 +127,7 @@ def test_paper_obstacles_block_hermite(paper_plan):
 
 def test_heading_at_boundaries(paper_plan):
     problem, res, _ = paper_plan
-    st = res.reference.flat_state(np.array([0.0, problem.duration]))
+    st = res.flat_state(np.array([0.0, problem.duration]))
     np.testing.assert_allclose(st["theta"], [problem.start[2], problem.goal[2]], rtol=0, atol=1e-9)
     assert np.all(st["v"] >= problem.min_speed)
 
@@ -136,21 +136,21 @@ def test_cost_below_initial_guess(paper_plan):
     _, res, _ = paper_plan
     assert res.report.cost < res.report.initial_cost
     # the reported cost is the cost of the returned spline
-    assert spline_cost(res.reference) == pytest.approx(res.report.cost, rel=1e-12)
+    assert spline_cost(res) == pytest.approx(res.report.cost, rel=1e-12)
 
 
 def test_save_load_same_reference(paper_plan, tmp_path):
     _, res, path = paper_plan
-    back = SplineReference.load(path)
+    back = BSplineReference.load(path)
     t = np.linspace(-0.5, 10.5, 4001)
-    np.testing.assert_allclose(back.derivatives(t, 3), res.reference.derivatives(t, 3), rtol=0, atol=1e-12)
-    assert back.degree == res.reference.degree and back.duration == res.reference.duration
+    np.testing.assert_allclose(back.derivatives(t, 3), res.derivatives(t, 3), rtol=0, atol=1e-12)
+    assert back.degree == res.degree and back.duration == res.duration
 
 
 def test_independent_evaluation_agrees(paper_plan):
     _, res, path = paper_plan
     e = independent(path)
-    d = res.reference.derivatives(e["t"], 1)
+    d = res.derivatives(e["t"], 1)
     np.testing.assert_allclose(d[0, 0], e["x"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(d[1, 1], e["dy"], rtol=0, atol=1e-11)
 
@@ -176,7 +176,7 @@ def test_given_boundary_speeds(tmp_path):
     problem = paper_problem(start_speed=0.5, goal_speed=0.3)
     res = plan(problem)
     assert res.report.start_speed == 0.5 and res.report.goal_speed == 0.3
-    check_path(problem, res.reference.save(tmp_path / "s.json"))
+    check_path(problem, res.save(tmp_path / "s.json"))
 
 
 # ---------------------------------------------------------------------------------------
@@ -185,7 +185,7 @@ def test_given_boundary_speeds(tmp_path):
 
 
 def test_obstacle_covering_goal_is_infeasible():
-    problem = paper_problem(obstacles=PAPER_OBSTACLES + (Circle((3.4, 4.9), 0.3, name="crate"),))
+    problem = paper_problem(obstacles=PAPER_OBSTACLES + (CircleObstacle((3.4, 4.9), 0.3, name="crate"),))
     with pytest.raises(PlanningError, match="goal") as err:
         plan(problem)
     assert err.value.report["status"] == "infeasible"
@@ -200,7 +200,7 @@ def test_heading_out_of_the_room_is_infeasible():
 
 
 def test_wall_of_obstacles_is_infeasible():
-    wall = tuple(Rectangle(-1.0, 5.0, 2.5, 3.0, name="wall") for _ in range(1))
+    wall = tuple(RectangleObstacle(-1.0, 5.0, 2.5, 3.0, name="wall") for _ in range(1))
     problem = paper_problem(obstacles=wall)
     with pytest.raises(PlanningError) as err:
         plan(problem)
@@ -223,10 +223,10 @@ OTHER = PlanningProblem(
     max_wheel_speed=7.0,
     room=Room(0.0, 6.0, 0.0, 5.0),
     obstacles=(
-        Rectangle(1.6, 2.4, 2.6, 5.0, name="shelf"),
-        Circle((2.8, 1.2), 0.4, name="bin"),
-        Rectangle(3.8, 4.6, 0.0, 2.0, name="desk"),
-        Circle((4.8, 3.6), 0.3, name="plant"),
+        RectangleObstacle(1.6, 2.4, 2.6, 5.0, name="shelf"),
+        CircleObstacle((2.8, 1.2), 0.4, name="bin"),
+        RectangleObstacle(3.8, 4.6, 0.0, 2.0, name="desk"),
+        CircleObstacle((4.8, 3.6), 0.3, name="plant"),
     ),
     clearance=0.25,
 )
@@ -235,7 +235,7 @@ OTHER = PlanningProblem(
 @pytest.fixture(scope="module")
 def other_plan(tmp_path_factory):
     res = plan(OTHER)
-    return res, res.reference.save(tmp_path_factory.mktemp("other") / "spline.json")
+    return res, res.save(tmp_path_factory.mktemp("other") / "spline.json")
 
 
 def test_other_problem(other_plan):
@@ -249,9 +249,9 @@ def test_other_problem(other_plan):
 def test_other_problem_limits(other_plan):
     res, _ = other_plan
     t = np.linspace(0, OTHER.duration, 12001)
-    st = res.reference.flat_state(t)
+    st = res.flat_state(t)
     assert np.abs(st["w"]).max() <= OTHER.max_angular_rate + 1e-4
-    wheels = res.reference.wheel_speeds(t, OTHER.wheel_radius, OTHER.half_track)
+    wheels = res.wheel_speeds(t, OTHER.wheel_radius, OTHER.half_track)
     assert np.abs(wheels).max() <= OTHER.max_wheel_speed + 1e-4
 
 
@@ -268,7 +268,7 @@ def test_no_room_no_obstacles_is_straight():
                               obstacles=(), room=None)  # fmt: skip
     res = plan(problem, PlannerOptions(cost="acceleration"))
     t = np.linspace(0, 10, 101)
-    d = res.reference.derivatives(t, 2)
+    d = res.derivatives(t, 2)
     np.testing.assert_allclose(d[0, 0], 0.5 * t, atol=1e-7)
     np.testing.assert_allclose(d[0, 1], 0.0, atol=1e-7)
 
@@ -289,7 +289,7 @@ def test_spline_equals_polynomial():
     tau = np.linspace(0, T, 50)
     B = basis_matrices(knots, k, tau, (0,))[0]
     coef = np.linalg.lstsq(B, poly(tau).T, rcond=None)[0].T
-    ref = SplineReference(knots, coef, k)
+    ref = BSplineReference(knots, coef, k)
     t = np.linspace(0, T, 333)
     np.testing.assert_allclose(ref.derivatives(t, 3), poly.derivatives(t, 3), rtol=0, atol=1e-10)
 
@@ -308,7 +308,7 @@ def test_spline_validation(bad, match):
     kw = {"knots": clamped_knots(1.0, 1, 3), "coefficients": [[0, 1, 2, 3], [0, 0, 0, 0]], "degree": 3}
     kw.update(bad)
     with pytest.raises(TrajectoryError, match=match):
-        SplineReference(**kw)
+        BSplineReference(**kw)
 
 
 def test_no_room_with_obstacles(tmp_path):
@@ -319,12 +319,12 @@ def test_no_room_with_obstacles(tmp_path):
         duration=8.0,
         start_speed=0.6,
         goal_speed=0.6,
-        obstacles=(Circle((0.0, 0.0), 0.5, name="post"),),
+        obstacles=(CircleObstacle((0.0, 0.0), 0.5, name="post"),),
         clearance=0.15,
         room=None,
     )
     res = plan(problem)
-    check_path(problem, res.reference.save(tmp_path / "s.json"))
+    check_path(problem, res.save(tmp_path / "s.json"))
     assert res.report.initial_guess == "grid"
 
 
@@ -332,7 +332,7 @@ def test_replanning_is_deterministic(paper_plan):
     problem, res, _ = paper_plan
     again = plan(problem)
     assert not again.report.built  # the cached NLP was reused
-    np.testing.assert_array_equal(again.reference.coefficients, res.reference.coefficients)
+    np.testing.assert_array_equal(again.coefficients, res.coefficients)
 
 
 def test_report_is_json(paper_plan):
@@ -350,7 +350,7 @@ def test_report_agrees_with_independent_check(paper_plan):
 
 def test_verify_sees_a_bad_path():
     """The checker itself: the straight line at constant speed goes through the paper's obstacles."""
-    from wmr_adrc.trajectories.optimal import verify
+    from wmr_adrc.planning import verify
 
     problem = paper_problem()
     (x0, y0, _), (x1, y1, _) = problem.start, problem.goal
@@ -371,7 +371,7 @@ def test_verify_sees_a_bad_path():
 def test_save_load_roundtrip_property(degree, intervals, duration, values, tmp_path_factory):
     n = intervals + degree
     coef = np.resize(np.asarray(values), (2, n))
-    ref = SplineReference(clamped_knots(duration, intervals, degree), coef, degree)
-    back = SplineReference.load(ref.save(tmp_path_factory.mktemp("rt") / "s.json"))
+    ref = BSplineReference(clamped_knots(duration, intervals, degree), coef, degree)
+    back = BSplineReference.load(ref.save(tmp_path_factory.mktemp("rt") / "s.json"))
     t = np.linspace(0, duration, 257)
     np.testing.assert_array_equal(back.derivatives(t, 3), ref.derivatives(t, 3))

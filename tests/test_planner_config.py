@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from wmr_adrc.errors import ConfigError, PlanningError
-from wmr_adrc.trajectories.bspline import SplineReference
-from wmr_adrc.trajectories.optimal import PAPER_OBSTACLES, Circle, Rectangle, problem_from_config, reference_from_config
+from wmr_adrc.planning import PAPER_OBSTACLES, CircleObstacle, RectangleObstacle
+from wmr_adrc.scenario.planning_io import problem_from_config, reference_from_config
+from wmr_adrc.trajectories.bspline import BSplineReference
 
 SCENARIO = """
 duration = 10.0
@@ -60,7 +61,10 @@ def test_problem_from_config():
     assert problem.goal[2] == pytest.approx(math.radians(-90.0))
     assert problem.start_speed == 0.5 and problem.goal_speed is None
     assert problem.room.xmax == 4.0 and problem.room.ymax == 6.0
-    assert problem.obstacles == (Circle((1.2, 1.6), 0.45, "pillar"), Rectangle(2.0, 2.9, 3.0, 3.7, "table"))
+    assert problem.obstacles == (
+        CircleObstacle((1.2, 1.6), 0.45, "pillar"),
+        RectangleObstacle(2.0, 2.9, 3.0, 3.7, "table"),
+    )
     assert options.degree == 5 and options.intervals == 10
 
 
@@ -107,7 +111,7 @@ def test_bad_keys_name_the_key(change, key, tmp_path):
 
 def test_plans_and_loads(tmp_path):
     ref = reference_from_config(section(), 10.0, tmp_path)
-    assert isinstance(ref, SplineReference) and ref.duration == 10.0
+    assert isinstance(ref, BSplineReference) and ref.duration == 10.0
     ref.save(tmp_path / "saved.json")
     # kind = "optimal" with file: loads, does not plan
     sec = section()
@@ -170,7 +174,7 @@ def test_cli_plan_writes_outputs(tmp_path, capsys):
         assert (out / name).is_file()
     rep = json.loads((out / "report.json").read_text())
     assert rep["status"] == "solved" and rep["worst_penetration"] <= 1e-4
-    assert SplineReference.load(out / "spline.json").duration == 10.0
+    assert BSplineReference.load(out / "spline.json").duration == 10.0
     assert "planned room: solved" in capsys.readouterr().out
 
 

@@ -1,7 +1,7 @@
 """``wmr-adrc plan FILE.toml [--out DIR]``: plan an optimal reference and write it out.
 
 Reads the file's ``[reference]`` table (``kind = "optimal"``; see
-:func:`wmr_adrc.trajectories.optimal.reference_from_config` for its keys) and the
+:func:`wmr_adrc.scenario.planning_io.reference_from_config` for its keys) and the
 top-level ``duration``; ``plan paper`` plans the built-in paper problem. Writes
 ``spline.json`` (loadable by ``[reference] kind = "spline"``, ``file = ...``),
 ``report.json`` and ``plan.png`` into ``--out`` (default ``out/<file stem>``) and prints a
@@ -34,7 +34,8 @@ def add_parser(subparsers):
 
 def load_problem(file: str):
     """``(problem, options, stem)`` for a scenario path or ``"paper"``."""
-    from wmr_adrc.trajectories.optimal import PlannerOptions, paper_problem, problem_from_config
+    from wmr_adrc.planning import PlannerOptions, paper_problem
+    from wmr_adrc.scenario.planning_io import problem_from_config
 
     if file == "paper":
         return paper_problem(), PlannerOptions(), "paper"
@@ -75,17 +76,17 @@ def _jsonable(obj):
 
 def run(args) -> int:
     """Run ``plan``; returns the exit status (0)."""
+    from wmr_adrc.planning import plan
     from wmr_adrc.plotting.plan import plot_plan
-    from wmr_adrc.trajectories.optimal import plan
 
     problem, options, stem = load_problem(args.file)
     out = pathlib.Path(args.out) if args.out else pathlib.Path("out") / stem
-    result = plan(problem, options)
-    rep = result.report
+    ref = plan(problem, options)
+    rep = ref.report
     out.mkdir(parents=True, exist_ok=True)
-    result.reference.save(out / "spline.json")
+    ref.save(out / "spline.json")
     (out / "report.json").write_text(json.dumps(_jsonable(rep.to_dict()), indent=1) + "\n")
-    plot_plan(result.reference, problem, rep, out / "plan.png")
+    plot_plan(ref, problem, rep, out / "plan.png")
     clear = ", ".join(f"{o['name']} {o['min_distance']:.4f} m" for o in rep.obstacles) or "no obstacles"
     print(f"planned {stem}: {rep.status} ({rep.solver_status}) in {1e3 * rep.solve_time:.0f} ms, {rep.rounds} round(s)")
     print(f"  cost {rep.cost:.5g} (initial guess {rep.initial_cost:.5g}), boundary speeds {rep.start_speed:.3g}, "

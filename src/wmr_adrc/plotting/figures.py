@@ -100,12 +100,8 @@ def save_figures(results: dict, scenario, out: Path) -> list[Path]:
     """Write tracking.png, disturbance.png (FBADRC) and inputs.png into ``out``."""
     out = Path(out)
     paths = []
-    problem = None
-    if scenario.reference_table.get("kind") == "optimal":
-        from wmr_adrc.trajectories.optimal import problem_from_config
-
-        table = {k: v for k, v in scenario.reference_table.items() if k != "file"}
-        problem, _ = problem_from_config(table, scenario.duration, scenario.robot)
+    # a planned reference carries its problem (room, obstacles); plotting never parses or plans
+    problem = getattr(scenario.reference, "problem", None)
     figs = [("tracking.png", plot_tracking(results, problem))]
     if "fbadrc" in results and len(results["fbadrc"].series.get("t", [])):
         figs.append(("disturbance.png", plot_disturbance(results["fbadrc"])))

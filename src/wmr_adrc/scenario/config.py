@@ -365,7 +365,7 @@ def build_reference(d: dict, duration: float, base_dir: Path = Path("."), robot:
                 number("reference.goal_speed", d["goal_speed"], positive=True),
                 T,
             )
-        from wmr_adrc.trajectories.optimal import reference_from_config  # issue 3 planner
+        from wmr_adrc.scenario.planning_io import reference_from_config  # issue 3 planner
 
         robot = robot or RobotParams()
         if kind == "spline" or "file" in d:  # a saved spline: read it (it may change on disk)

@@ -1,6 +1,6 @@
 """B-spline references: flat outputs ``x_d(t), y_d(t)`` as clamped B-splines.
 
-The planner (:mod:`wmr_adrc.trajectories.optimal`) returns a :class:`SplineReference`;
+The planner (:func:`wmr_adrc.planning.plan`) returns a :class:`BSplineReference`;
 a scenario can also load one from the JSON file the planner wrote, so a run does not
 re-plan. Evaluation is exact and vectorised (``scipy.interpolate.BSpline``, derivatives
 up to order 3 as exact B-splines of lower degree).
@@ -26,7 +26,7 @@ from scipy.interpolate import BSpline
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
 
-#: Version of the JSON layout written by :meth:`SplineReference.save`.
+#: Version of the JSON layout written by :meth:`BSplineReference.save`.
 FORMAT_VERSION = 1
 
 
@@ -52,7 +52,7 @@ def clamped_knots(duration: float, intervals: int, degree: int) -> np.ndarray:
     return np.concatenate([np.zeros(degree), inner, np.full(degree, float(duration))])
 
 
-class SplineReference(Reference):
+class BSplineReference(Reference):
     """Flat-output reference ``(x_d, y_d)`` given by two B-splines on common knots.
 
     Parameters
@@ -70,12 +70,22 @@ class SplineReference(Reference):
         [s]; defaults to ``knots[-1] - knots[0]``. The reference is defined on
         ``[0, duration]`` and extrapolates its end polynomials outside it.
 
+    Attributes
+    ----------
+    report : PlanReport or None
+        The planner's verification report when :func:`wmr_adrc.planning.plan` made it.
+    problem : PlanningProblem or None
+        The problem it was planned for (room, obstacles), for figures; None otherwise.
+
     Examples
     --------
-    >>> ref = SplineReference(clamped_knots(1.0, 1, 3), [[0, 1, 2, 3], [0, 0, 0, 0]], 3)
+    >>> ref = BSplineReference(clamped_knots(1.0, 1, 3), [[0, 1, 2, 3], [0, 0, 0, 0]], 3)
     >>> float(ref.derivatives(0.5, 1)[1, 0, 0])  # x' = 3 m/s everywhere
     3.0
     """
+
+    report = None
+    problem = None
 
     def __init__(self, knots, coefficients, degree: int, duration: float | None = None):
         t = np.asarray(knots, dtype=float)
@@ -132,7 +142,7 @@ class SplineReference(Reference):
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> SplineReference:
+    def from_dict(cls, data: dict) -> BSplineReference:
         """Inverse of :meth:`to_dict`; raises :class:`TrajectoryError` on a malformed dict."""
         if not isinstance(data, dict):
             raise TrajectoryError("spline: file must hold a JSON object")
@@ -155,7 +165,7 @@ class SplineReference(Reference):
         return path
 
     @classmethod
-    def load(cls, path) -> SplineReference:
+    def load(cls, path) -> BSplineReference:
         """Read a spline written by :meth:`save`."""
         path = pathlib.Path(path)
         try:
@@ -168,7 +178,11 @@ class SplineReference(Reference):
 
     def __repr__(self):
         n = self.coefficients.shape[1]
-        return f"SplineReference(degree={self.degree}, coefficients={n}, duration={self.duration})"
+        return f"BSplineReference(degree={self.degree}, coefficients={n}, duration={self.duration})"
+
+
+#: The former name of :class:`BSplineReference`, kept for existing code.
+SplineReference = BSplineReference
 
 
 def basis_matrices(knots: np.ndarray, degree: int, tau, orders=(0, 1, 2)) -> list[np.ndarray]:

@@ -1,0 +1,268 @@
+"""The NLP (CasADi + IPOPT): built once per problem *structure*, kept by a :class:`SolverCache`.
+
+Positions, obstacles, limits, duration and the collocation points are parameters of the
+NLP, so refinement rounds and new problems of the same shape reuse one compiled solver.
+What fixes the shape (:func:`structure`): degree, intervals, cost, quadrature points,
+obstacles constrained per point, which limits are enabled, collocation slots per
+interval and the IPOPT iteration limit.
+
+CasADi is imported inside the functions that need it, so importing the package (and
+every layer above it) does not pay for loading CasADi.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from wmr_adrc.planning.basis import end_weights, gauss
+from wmr_adrc.planning.problem import CircleObstacle, PlannerOptions, PlanningProblem
+from wmr_adrc.trajectories.bspline import basis_matrices, clamped_knots
+
+__all__ = ["DEFAULT_CACHE", "SPARE_SLOTS", "Nlp", "SolverCache", "nlp_params", "obstacle_rows", "solve_once",
+           "structure"]  # fmt: skip
+
+_BIG = 1e4  # added to the constraints of unused collocation slots (makes them inactive)
+SPARE_SLOTS = 3  # spare collocation slots per knot interval, added when refinement needs them
+_WARM_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_bound_push": 1e-8,
+    "ipopt.warm_start_mult_bound_push": 1e-8,
+    "ipopt.warm_start_slack_bound_push": 1e-8,
+    "ipopt.mu_strategy": "monotone",
+}
+
+
+@dataclass
+class Nlp:
+    """One built NLP: its IPOPT solver, sizes, and the constraint lower bounds."""
+
+    solver: object
+    problem: dict  # the CasADi NLP, kept to build the warm-start solver on first use
+    options: dict
+    n_coef: int
+    per: int
+    n_near: int
+    n_g: int
+    g_lo: np.ndarray
+    build_time: float
+    _warm: object = None
+
+    @property
+    def warm_solver(self):
+        """The same NLP with IPOPT's warm-start options (built when a refinement round needs it)."""
+        if self._warm is None:
+            import casadi as ca
+
+            self._warm = ca.nlpsol("wmr_planner_warm", "ipopt", self.problem, {**self.options, **_WARM_OPTIONS})
+        return self._warm
+
+
+class SolverCache:
+    """Built NLPs by structure, the oldest forgotten beyond ``size`` (an LRU cache in memory).
+
+    Planning is deterministic given the structure, so a solver built once serves every
+    later problem of the same shape in the process. :data:`DEFAULT_CACHE` is the one
+    :func:`~wmr_adrc.planning.plan` uses unless given another (``plan(..., cache=...)``);
+    ``clear()`` it to time a cold start.
+
+    Parameters
+    ----------
+    size : int
+        Number of structures kept, >= 1.
+    """
+
+    def __init__(self, size: int = 16):
+        self.size = int(size)
+        self._nlps: OrderedDict[tuple, Nlp] = OrderedDict()
+
+    def get(self, key: tuple) -> tuple[Nlp, bool]:
+        """``(nlp, built)``: the NLP of structure ``key``, built now if it was not cached."""
+        nlp = self._nlps.get(key)
+        if nlp is not None:
+            self._nlps.move_to_end(key)
+            return nlp, False
+        nlp = build(key)
+        self._nlps[key] = nlp
+        while len(self._nlps) > self.size:
+            self._nlps.popitem(last=False)  # forget the least recently used structure
+        return nlp, True
+
+    def clear(self) -> None:
+        """Forget every built NLP."""
+        self._nlps.clear()
+
+    def __len__(self) -> int:
+        return len(self._nlps)
+
+    def __contains__(self, key) -> bool:
+        return key in self._nlps
+
+
+#: The process-wide cache :func:`~wmr_adrc.planning.plan` uses by default.
+DEFAULT_CACHE = SolverCache()
+
+
+def structure(problem: PlanningProblem, options: PlannerOptions, per: int) -> tuple:
+    """What fixes the NLP's shape; everything else is a parameter."""
+    flags = (problem.max_speed is not None, problem.max_angular_rate is not None, problem.max_wheel_speed is not None)
+    n_near = min(len(problem.obstacles), options.obstacles_per_point)
+    return (options.degree, options.intervals, options.cost, options.n_quadrature, n_near, flags, per,
+            options.max_iter)  # fmt: skip
+
+
+def build(key: tuple) -> Nlp:
+    """Construct the NLP and its two IPOPT instances (cold and warm start)."""
+    import casadi as ca
+
+    t0 = time.perf_counter()
+    k, nint, cost, nq, n_near, flags, per, max_iter = key
+    knots = clamped_knots(1.0, nint, k)  # normalised time tau = t / T
+    n = nint + k
+    cxi, cyi = ca.SX.sym("cx", n - 4), ca.SX.sym("cy", n - 4)  # interior control points
+    s0, s1 = ca.SX.sym("s0"), ca.SX.sym("s1")  # boundary speeds
+    z = ca.vertcat(cxi, cyi, s0, s1)
+
+    # parameters
+    T = ca.SX.sym("T")
+    bc = ca.SX.sym("bc", 8)  # x0 y0 cos0 sin0 x1 y1 cos1 sin1
+    lam = ca.SX.sym("turn_weight")
+    lim = ca.SX.sym("lim", 5)  # vmin vmax wmax r*wheelmax b
+    # collocation slots: `per` slots in each knot interval, holding the values of the
+    # k + 1 basis functions nonzero there (orders 0..2), so the Jacobian stays sparse
+    n_slots = nint * per
+    B = [ca.SX.sym(f"B{m}", n_slots, k + 1) for m in range(3)]
+    mask = ca.SX.sym("mask", n_slots)
+    # the n_near obstacles nearest to each slot, each as a rounded rectangle:
+    # centre (cx, cy), half sizes (hx, hy), required distance d (a circle: hx = hy = 0, d = R + clearance)
+    obs = [ca.SX.sym(f"obs{j}", n_slots, 5) for j in range(n_near)]
+    p = ca.vertcat(T, bc, lam, lim, *[ca.vec(b) for b in B], mask, *[ca.vec(o) for o in obs])
+
+    # boundary conditions by construction (see assemble): positions and velocities s (cos th, sin th)
+    d0, d1 = end_weights(knots, k)
+    cx = ca.vertcat(bc[0], bc[0] + T * s0 * bc[2] / d0, cxi, bc[4] - T * s1 * bc[6] / d1, bc[4])
+    cy = ca.vertcat(bc[1], bc[1] + T * s0 * bc[3] / d0, cyi, bc[5] - T * s1 * bc[7] / d1, bc[5])
+    g = []
+    g_lo: list[float] = []
+
+    # cost by Gauss-Legendre quadrature on each knot interval (in tau; dt = T dtau)
+    tq, wt = gauss(np.linspace(0.0, 1.0, nint + 1), nq)
+    Q1, Q2 = (ca.sparsify(ca.DM(M)) for M in basis_matrices(knots, k, tq, (1, 2)))
+    X1, Y1 = ca.mtimes(Q1, cx), ca.mtimes(Q1, cy)
+    X2, Y2 = ca.mtimes(Q2, cx), ca.mtimes(Q2, cy)
+    W = ca.DM(wt)
+    if cost == "acceleration":
+        f = ca.dot(W, X2**2 + Y2**2) / T**3  # int x''^2 + y''^2 dt, x'' = X2 / T^2
+    else:
+        V2 = X1**2 + Y1**2
+        cr = X1 * Y2 - X2 * Y1
+        f = ca.dot(W, V2) / T + lam * ca.dot(W, cr**2 / V2**2) / T  # int v^2 + lam w^2 dt, (11)-(12)
+
+    # path constraints at the collocation slots (inactive where mask = 0)
+    off = _BIG * (1 - mask)
+
+    def local(m, c):  # m-th tau-derivative at every slot
+        return ca.vertcat(*[ca.mtimes(B[m][l * per : (l + 1) * per, :], c[l : l + k + 1]) for l in range(nint)])
+
+    px, py = local(0, cx), local(0, cy)
+    vx, vy = local(1, cx) / T, local(1, cy) / T
+    ax, ay = local(2, cx) / T**2, local(2, cy) / T**2
+    v2 = vx**2 + vy**2  # (11) squared
+    cross = vx * ay - ax * vy  # w v^2, (12)
+    rows = []
+    for o in obs:
+        # |u| smoothed as sqrt(u^2 + 1e-8) (error < 1e-4 m at the centre, < 1e-7 m beyond 5 cm)
+        qx = ca.sqrt((px - o[:, 0]) ** 2 + 1e-8) - o[:, 2]
+        qy = ca.sqrt((py - o[:, 1]) ** 2 + 1e-8) - o[:, 3]
+        sd = ca.sqrt(ca.fmax(qx, 0) ** 2 + ca.fmax(qy, 0) ** 2 + 1e-14) + ca.fmin(ca.fmax(qx, qy), 0)
+        rows.append(sd - o[:, 4])  # signed distance to the rectangle >= required distance
+    vmin, vmax, wmax, wheel, bb = (lim[j] for j in range(5))
+    rows.append(v2 - vmin**2)
+    if flags[0]:
+        rows.append(vmax**2 - v2)
+    if flags[1]:
+        rows += [wmax * v2 - cross, wmax * v2 + cross]
+    if flags[2]:
+        vv = ca.sqrt(v2)
+        ww = cross / v2
+        rows += [wheel - (vv + bb * ww), wheel + (vv + bb * ww), wheel - (vv - bb * ww), wheel + (vv - bb * ww)]
+    for r_ in rows:
+        g.append(r_ + off)
+        g_lo += [0.0] * n_slots
+    nlp = {"x": z, "p": p, "f": f, "g": ca.vertcat(*g)}
+    opts = {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": 0,
+        "ipopt.max_iter": max_iter,
+        "ipopt.tol": 1e-8,
+        "ipopt.honor_original_bounds": "yes",
+        "ipopt.mu_strategy": "adaptive",
+    }
+    solver = ca.nlpsol("wmr_planner", "ipopt", nlp, opts)
+    return Nlp(solver, nlp, opts, n, per, n_near, len(g_lo), np.array(g_lo), time.perf_counter() - t0)
+
+
+
+def obstacle_rows(problem: PlanningProblem, options: PlannerOptions) -> np.ndarray:
+    """Every obstacle as a rounded rectangle ``(cx, cy, hx, hy, d)``, shape (n_obs, 5)."""
+    margin = problem.clearance + options.collocation_margin
+    rows = []
+    for o in problem.obstacles:
+        if isinstance(o, CircleObstacle):
+            rows.append([o.center[0], o.center[1], 0.0, 0.0, o.radius + margin])
+        else:
+            rows.append([*o.center, *o.half_size, margin])
+    return np.array(rows).reshape(-1, 5)
+
+
+def nlp_params(nlp: Nlp, problem: PlanningProblem, options: PlannerOptions, slot_tau, mask, knots, c) -> np.ndarray:
+    """Parameter vector of the NLP.
+
+    ``slot_tau``, ``mask`` have shape (intervals, per); ``c`` (2, n) are the current
+    control points, used to give every slot the obstacles nearest to its point.
+    """
+    (x0, y0, th0), (x1, y1, th1) = problem.start, problem.goal
+    bc = [x0, y0, math.cos(th0), math.sin(th0), x1, y1, math.cos(th1), math.sin(th1)]
+    inf = 1e6
+    dm = options.limit_margin  # limits tightened at the collocation points
+    lim = [
+        problem.min_speed + dm,
+        (problem.max_speed or inf) - dm,
+        (problem.max_angular_rate or inf) - dm,
+        ((problem.max_wheel_speed or inf) - dm) * problem.wheel_radius,
+        problem.half_track,
+    ]
+    k, nint, per = options.degree, options.intervals, nlp.per
+    full = basis_matrices(knots, k, slot_tau.ravel(), (0, 1, 2))
+    cols = np.repeat(np.arange(nint), per)[:, None] + np.arange(k + 1)[None, :]
+    Bs = [np.take_along_axis(M, cols, axis=1) for M in full]
+    near = []
+    if nlp.n_near:
+        geo = obstacle_rows(problem, options)
+        xy = full[0] @ c.T  # slot points, shape (n_slots, 2)
+        qx = np.abs(xy[:, 0, None] - geo[None, :, 0]) - geo[None, :, 2]
+        qy = np.abs(xy[:, 1, None] - geo[None, :, 1]) - geo[None, :, 3]
+        sd = np.hypot(np.maximum(qx, 0), np.maximum(qy, 0)) + np.minimum(np.maximum(qx, qy), 0) - geo[None, :, 4]
+        order = np.argsort(sd, axis=1)[:, : nlp.n_near]
+        near = [geo[order[:, j]].ravel(order="F") for j in range(nlp.n_near)]
+    mask = np.asarray(mask, dtype=float).ravel()
+    return np.concatenate(
+        [[problem.duration], bc, [options.turn_weight], lim] + [b.ravel(order="F") for b in Bs] + [mask] + near
+    )
+
+
+def solve_once(solver, args: dict) -> tuple[dict, bool, str, int]:
+    """One IPOPT run: ``(solution, success, return status, iterations)``."""
+    sol = solver(**args)
+    st = solver.stats()
+    status = st.get("return_status", "unknown")
+    ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
+    return sol, ok, status, int(st.get("iter_count", 0))
+
+
