@@ -375,3 +375,53 @@ def test_save_load_roundtrip_property(degree, intervals, duration, values, tmp_p
     back = BSplineReference.load(ref.save(tmp_path_factory.mktemp("rt") / "s.json"))
     t = np.linspace(0, duration, 257)
     np.testing.assert_array_equal(back.derivatives(t, 3), ref.derivatives(t, 3))
+
+
+# ---------------------------------------------------------------------------------------
+# infeasible problems found by the first-guess grid (issue 11 item 10)
+# ---------------------------------------------------------------------------------------
+
+
+def wall_with_gaps(gap: float, clearance: float):
+    """Two benches across the paper room at y = 3 leaving three gaps of width ``gap`` [m]."""
+    w = (4.0 - 3 * gap) / 2
+    obs = (
+        RectangleObstacle(gap, gap + w, 2.9, 3.1, name="left bench"),
+        RectangleObstacle(2 * gap + w, 2 * gap + 2 * w, 2.9, 3.1, name="right bench"),
+    )
+    return paper_problem(obstacles=obs, clearance=clearance, start=(0.5, 0.5, math.radians(45.0)))
+
+
+def test_blocked_room_is_refused_as_infeasible():
+    """0.2 m gaps where the clearance needs 2 x 0.5 m: refused at once, naming both benches."""
+    problem = wall_with_gaps(0.2, 0.5)
+    with pytest.raises(PlanningError, match="infeasible") as err:
+        plan(problem)
+    rep = err.value.report
+    assert rep["status"] == "infeasible" and rep["rounds"] == 0  # no NLP was solved
+    assert "left bench" in rep["message"] and "right bench" in rep["message"]
+
+
+def wall_with_door(gap: float, clearance: float = 0.2):
+    """Two benches from the walls to a door of width ``gap`` [m] at x = 2 (the only way up)."""
+    obs = (
+        RectangleObstacle(-1.0, 2.0 - gap / 2, 2.9, 3.1, name="left bench"),
+        RectangleObstacle(2.0 + gap / 2, 5.0, 2.9, 3.1, name="right bench"),
+    )
+    return paper_problem(obstacles=obs, clearance=clearance, start=(0.5, 0.5, math.radians(45.0)))
+
+
+@pytest.mark.parametrize("gap, blocked", [(0.20, True), (0.25, True), (0.41, False), (0.5, False), (0.8, False)])
+def test_relaxed_grid_refuses_only_what_is_infeasible(gap, blocked):
+    """A door of width g between obstacles inflated by 0.2 m is passable iff g > 0.4 m.
+
+    The relaxed grid over-approximates the free space, so it never refuses a passable
+    gap; it proves the block once the gap is narrower than 0.4 m by more than its
+    spacing (6/90 m here) times sqrt(2): 0.4 - 0.094 m.
+    """
+    from wmr_adrc.planning.guess import no_path_between
+
+    got = no_path_between(wall_with_door(gap))
+    assert (got is not None) == blocked
+    if blocked:
+        assert got == [0, 1]

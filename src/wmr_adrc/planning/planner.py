@@ -9,7 +9,7 @@ import numpy as np
 
 from wmr_adrc.errors import ConfigError, PlanningError
 from wmr_adrc.planning.basis import assemble, end_weights, interval_of, place_slots
-from wmr_adrc.planning.guess import initial_guess
+from wmr_adrc.planning.guess import initial_guess, no_path_between
 from wmr_adrc.planning.nlp import DEFAULT_CACHE, SPARE_SLOTS, SolverCache, nlp_params, solve_once, structure
 from wmr_adrc.planning.problem import PlannerOptions, PlanningProblem, Room
 from wmr_adrc.planning.report import PlanReport
@@ -120,6 +120,17 @@ def plan(
     knots_tau = clamped_knots(1.0, options.intervals, k)
     knots_t = clamped_knots(T, options.intervals, k)
     c0, s0, s1, guess = initial_guess(problem, options, knots_tau)
+    if guess == "hermite (no grid path)":
+        blockers = no_path_between(problem)
+        if blockers is not None:  # proved on the relaxed grid: no path keeps the clearance
+            names = ", ".join(problem.obstacles[i].name or f"{problem.obstacles[i].kind}{i}" for i in blockers)
+            _refuse(
+                problem,
+                f"infeasible: no path from start to goal keeps the clearance {problem.clearance:g} m; "
+                f"blocked by {names or 'the room walls'}",
+                t_start,
+                guess,
+            )
     guess_ref = BSplineReference(knots_t, c0, k, T)
     initial_cost = spline_cost(guess_ref, options)
 
