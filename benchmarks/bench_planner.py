@@ -13,7 +13,8 @@ Solves the Section 5 problem (q(0) = [0, 0, 45 deg] -> q(10) = [3.5, 5, -90 deg]
 Both get the same boundary poses and the same fixed boundary speeds (python-control
 needs the boundary inputs; its flat flag also fixes the boundary accelerations, from
 ``u = (v, w = 0)`` and ``v' = 0``). Our planner is also timed on the paper problem as
-defined (free boundary speeds), cold (NLP construction included) and warm (cached).
+defined (free boundary speeds), cold (NLP construction included) and warm (cached), and
+in fresh processes that load the compiled NLP from the disk cache.
 Each result is checked on the same dense 1 ms grid: worst obstacle penetration (into
 the obstacle inflated by the clearance) and worst room violation.
 
@@ -114,11 +115,39 @@ def dense_check(xy: np.ndarray, problem) -> tuple[float, float]:
     return pen, room
 
 
+def fresh_process_times(n: int) -> dict:
+    """Plan time and whole-process wall time [s] of ``n`` fresh processes planning the paper problem.
+
+    The paper structure is compiled into the user cache directory first (as a previous
+    run's helper would have), so each process loads it instead of building the NLP.
+    """
+    import subprocess
+    import sys
+
+    from wmr_adrc import planning
+    from wmr_adrc.planning.nlp import structure
+
+    opts = planning.PlannerOptions()
+    key = structure(planning.paper_problem(), opts, opts.collocation_per_interval + 1)
+    planning.SolverCache(compile="wait").get(key)
+    code = ("from wmr_adrc import planning; r = planning.plan(planning.paper_problem()); "
+            "print(r.report.solve_time, r.report.loaded)")  # fmt: skip
+    plan_t, wall, loaded = [], [], []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+        wall.append(time.perf_counter() - t0)
+        plan_t.append(float(out[0]))
+        loaded.append(out[1] == "True")
+    return {"plan": plan_t, "wall": wall, "loaded": loaded}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15, help="timed runs of our planner (median reported)")
     ap.add_argument("--pc-repeat", type=int, default=3, help="timed runs of python-control")
     ap.add_argument("--points", type=int, default=41, help="python-control time points")
+    ap.add_argument("--fresh", type=int, default=5, help="fresh processes planning the paper problem")
     ap.add_argument("--speeds", type=float, nargs=2, default=(0.5, 0.3), help="fixed boundary speeds [m/s]")
     args = ap.parse_args(argv)
 
@@ -129,12 +158,11 @@ def main(argv=None) -> int:
     fixed = planning.paper_problem(start_speed=args.speeds[0], goal_speed=args.speeds[1])
     free = planning.paper_problem()
 
-    # ours: the first call builds the NLP (cold); later calls reuse it (warm)
+    # ours: the first call builds the NLP (cold, no disk cache); later calls reuse it (warm)
     rows = []
     for label, problem in (("fixed speeds", fixed), ("free speeds (paper default)", free)):
-        planning.DEFAULT_CACHE.clear()
         t0 = time.perf_counter()
-        res = planning.plan(problem)
+        res = planning.plan(problem, cache=planning.SolverCache(directory=None))
         cold = time.perf_counter() - t0
         times, cpu = [], []
         for _ in range(args.repeat):
@@ -147,6 +175,8 @@ def main(argv=None) -> int:
             (f"wmr_adrc, {label}", statistics.median(times), min(times), statistics.median(cpu), cold, pen, room,
              res.report)
         )  # fmt: skip
+
+    fresh = fresh_process_times(args.fresh)
 
     pc_times, pc_cpu, pc = [], [], None
     for _ in range(args.pc_repeat):
@@ -175,6 +205,12 @@ def main(argv=None) -> int:
     for label, med, mn, cpu_med, cold, pen, room, _rep in rows:
         print(f"{label:44s} {med:9.4f} {mn:8.4f} {cpu_med:8.4f} {cold:8.3f} {pen:14.3e} {room:13.3e}")
     print()
+    if fresh["plan"]:
+        p, w = sorted(fresh["plan"]), sorted(fresh["wall"])
+        print(f"fresh process, paper problem, compiled NLP on disk ({sum(fresh['loaded'])}/{len(p)} loaded): plan time "
+              f"median {1e3 * statistics.median(p):.0f} ms (min {1e3 * p[0]:.0f}, max {1e3 * p[-1]:.0f}); whole "
+              f"process median {statistics.median(w):.2f} s; 150 ms target "
+              f"{'met' if statistics.median(p) <= 0.15 else 'NOT met'}")  # fmt: skip
     ours = rows[0][1]
     print(f"ratio python-control / wmr_adrc (same problem, fixed speeds, medians): {pc_med / ours:.1f}x")
     print(f"python-control: success={pc_ok}, {args.points} time points, {args.pc_repeat} runs")

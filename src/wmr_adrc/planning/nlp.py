@@ -23,8 +23,8 @@ from wmr_adrc.planning.basis import end_weights, gauss
 from wmr_adrc.planning.problem import CircleObstacle, PlannerOptions, PlanningProblem
 from wmr_adrc.trajectories.bspline import basis_matrices, clamped_knots
 
-__all__ = ["DEFAULT_CACHE", "SPARE_SLOTS", "Nlp", "SolverCache", "nlp_params", "obstacle_rows", "solve_once",
-           "structure"]  # fmt: skip
+__all__ = ["DEFAULT_CACHE", "SPARE_SLOTS", "Nlp", "SolverCache", "build", "ipopt_options", "nlp_params",
+           "obstacle_rows", "sizes", "solve_once", "structure"]  # fmt: skip
 
 _BIG = 1e4  # added to the constraints of unused collocation slots (makes them inactive)
 SPARE_SLOTS = 3  # spare collocation slots per knot interval, added when refinement needs them
@@ -40,10 +40,10 @@ _WARM_OPTIONS = {
 
 @dataclass
 class Nlp:
-    """One built NLP: its IPOPT solver, sizes, and the constraint lower bounds."""
+    """One NLP: its IPOPT solver, sizes, the constraint lower bounds, and where it came from."""
 
     solver: object
-    problem: dict  # the CasADi NLP, kept to build the warm-start solver on first use
+    problem: dict | None  # the CasADi NLP (None when loaded from a compiled library)
     options: dict
     n_coef: int
     per: int
@@ -51,50 +51,114 @@ class Nlp:
     n_g: int
     g_lo: np.ndarray
     build_time: float
+    library: object = None  # path of the compiled library it was loaded from, if any
     _warm: object = None
 
     @property
     def warm_solver(self):
-        """The same NLP with IPOPT's warm-start options (built when a refinement round needs it)."""
+        """The same NLP with IPOPT's warm-start options (made when a refinement round needs it)."""
         if self._warm is None:
             import casadi as ca
 
-            self._warm = ca.nlpsol("wmr_planner_warm", "ipopt", self.problem, {**self.options, **_WARM_OPTIONS})
+            source = self.problem if self.library is None else str(self.library)
+            self._warm = ca.nlpsol("wmr_planner_warm", "ipopt", source, {**self.options, **_WARM_OPTIONS})
         return self._warm
 
 
+def ipopt_options(max_iter: int) -> dict:
+    """IPOPT options of the planner's cold-start solver."""
+    return {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": 0,
+        "ipopt.max_iter": max_iter,
+        "ipopt.tol": 1e-8,
+        "ipopt.honor_original_bounds": "yes",
+        "ipopt.mu_strategy": "adaptive",
+    }
+
+
+def sizes(key: tuple) -> dict:
+    """Sizes of the NLP of structure ``key``: variables ``x``, parameters ``p``, constraints ``g``."""
+    k, nint, _cost, _nq, n_near, flags, per, _max_iter = key
+    n, n_slots = nint + k, nint * per
+    n_p = 1 + 8 + 1 + 5 + 3 * n_slots * (k + 1) + n_slots + 5 * n_near * n_slots
+    rows = n_near + 1 + int(flags[0]) + 2 * int(flags[1]) + 4 * int(flags[2])
+    return {"x": 2 * (n - 4) + 2, "p": n_p, "g": rows * n_slots, "n_coef": n}
+
+
 class SolverCache:
-    """Built NLPs by structure, the oldest forgotten beyond ``size`` (an LRU cache in memory).
+    """NLPs by structure: in memory (least recently used forgotten beyond ``size``) and on disk.
 
     Planning is deterministic given the structure, so a solver built once serves every
-    later problem of the same shape in the process. :data:`DEFAULT_CACHE` is the one
-    :func:`~wmr_adrc.planning.plan` uses unless given another (``plan(..., cache=...)``);
-    ``clear()`` it to time a cold start.
+    later problem of the same shape. On a miss in memory, a compiled library of the
+    structure is loaded from ``directory`` if there is a valid one (a few ms); otherwise
+    the NLP is built (0.2-0.4 s) and, with ``compile="background"``, a detached helper
+    compiles it for the next process (:mod:`wmr_adrc.planning.compiled`).
+    :data:`DEFAULT_CACHE` is the one :func:`~wmr_adrc.planning.plan` uses unless given
+    another; ``clear()`` empties its memory (to time a cold start).
 
     Parameters
     ----------
     size : int
-        Number of structures kept, >= 1.
+        Structures kept in memory, >= 1.
+    directory : path, "user" or None
+        Where compiled libraries live; ``"user"`` (default): the user cache directory,
+        looked up at each miss (:func:`~wmr_adrc.planning.compiled.default_directory`,
+        which honours ``WMR_ADRC_CACHE_DIR`` and ``XDG_CACHE_HOME``); None: memory only.
+    compile : {"background", "wait", "never"}
+        What to do when a structure is not on disk: compile it in a detached helper,
+        compile it now and load it (slow: seconds), or not at all.
     """
 
-    def __init__(self, size: int = 16):
+    def __init__(self, size: int = 16, directory="user", compile: str = "background"):
+        if compile not in ("background", "wait", "never"):
+            raise ValueError(f"SolverCache.compile: must be background, wait or never, got {compile!r}")
         self.size = int(size)
+        self.directory = directory
+        self.compile = compile
         self._nlps: OrderedDict[tuple, Nlp] = OrderedDict()
 
-    def get(self, key: tuple) -> tuple[Nlp, bool]:
-        """``(nlp, built)``: the NLP of structure ``key``, built now if it was not cached."""
+    def _dir(self):
+        import pathlib
+
+        from wmr_adrc.planning.compiled import default_directory
+
+        if self.directory is None:
+            return None
+        return default_directory() if self.directory == "user" else pathlib.Path(self.directory)
+
+    def get(self, key: tuple) -> tuple[Nlp, str]:
+        """``(nlp, source)``: the NLP of structure ``key`` and where it came from.
+
+        ``source`` is ``"memory"`` (cached in this process), ``"disk"`` (loaded from a
+        compiled library) or ``"built"`` (constructed now).
+        """
         nlp = self._nlps.get(key)
         if nlp is not None:
             self._nlps.move_to_end(key)
-            return nlp, False
-        nlp = build(key)
+            return nlp, "memory"
+        directory = self._dir()
+        nlp = _from_disk(directory, key) if directory is not None else None
+        source = "disk"
+        if nlp is None and self.compile == "wait" and directory is not None:
+            from wmr_adrc.planning.compiled import schedule
+
+            schedule(directory, key, wait=True)
+            nlp = _from_disk(directory, key)
+        if nlp is None:
+            nlp, source = build(key), "built"
+            if self.compile == "background" and directory is not None:
+                from wmr_adrc.planning.compiled import schedule
+
+                schedule(directory, key)
         self._nlps[key] = nlp
         while len(self._nlps) > self.size:
             self._nlps.popitem(last=False)  # forget the least recently used structure
-        return nlp, True
+        return nlp, source
 
     def clear(self) -> None:
-        """Forget every built NLP."""
+        """Forget every NLP held in memory (compiled libraries on disk stay)."""
         self._nlps.clear()
 
     def __len__(self) -> int:
@@ -104,7 +168,25 @@ class SolverCache:
         return key in self._nlps
 
 
-#: The process-wide cache :func:`~wmr_adrc.planning.plan` uses by default.
+def _from_disk(directory, key: tuple) -> Nlp | None:
+    """The NLP of ``key`` from a valid compiled library in ``directory``, or None."""
+    from wmr_adrc.planning.compiled import load
+
+    t0 = time.perf_counter()
+    got = load(directory, key, ipopt_options(key[-1]))
+    if got is None:
+        return None
+    solver, lib = got
+    want = sizes(key)
+    have = {"x": solver.size1_in("x0"), "p": solver.size1_in("p"), "g": solver.size1_in("lbg")}
+    if have != {k: want[k] for k in ("x", "p", "g")}:
+        return None  # not the NLP it claims to be: rebuild
+    k, nint, _c, _q, n_near, _f, per, _m = key
+    return Nlp(solver, None, ipopt_options(key[-1]), want["n_coef"], per, n_near, want["g"], np.zeros(want["g"]),
+               time.perf_counter() - t0, library=lib)  # fmt: skip
+
+
+#: The process-wide cache :func:`~wmr_adrc.planning.plan` uses by default (disk: the user cache directory).
 DEFAULT_CACHE = SolverCache()
 
 
@@ -195,18 +277,9 @@ def build(key: tuple) -> Nlp:
         g.append(r_ + off)
         g_lo += [0.0] * n_slots
     nlp = {"x": z, "p": p, "f": f, "g": ca.vertcat(*g)}
-    opts = {
-        "ipopt.print_level": 0,
-        "ipopt.sb": "yes",
-        "print_time": 0,
-        "ipopt.max_iter": max_iter,
-        "ipopt.tol": 1e-8,
-        "ipopt.honor_original_bounds": "yes",
-        "ipopt.mu_strategy": "adaptive",
-    }
+    opts = ipopt_options(max_iter)
     solver = ca.nlpsol("wmr_planner", "ipopt", nlp, opts)
     return Nlp(solver, nlp, opts, n, per, n_near, len(g_lo), np.array(g_lo), time.perf_counter() - t0)
-
 
 
 def obstacle_rows(problem: PlanningProblem, options: PlannerOptions) -> np.ndarray:

@@ -161,14 +161,15 @@ def plan(
     tau = np.linspace(0.0, 1.0, options.collocation_per_interval * nint + 1)
     per = options.collocation_per_interval + 1
     slots = place_slots(tau, nint, per)
-    iterations, rounds, built_any = 0, 0, False
+    iterations, rounds, built_any, loaded_any = 0, 0, False, False
     lam = None
     status = "not run"
     rep_kw: dict = {}
     while True:
         rounds += 1
-        nlp, built = cache.get(structure(problem, options, per))
-        built_any |= built
+        nlp, source = cache.get(structure(problem, options, per))
+        built_any |= source == "built"
+        loaded_any |= source == "disk"
         p = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, assemble(z, problem, knots_tau, k))
         args = {"x0": z, "p": p, "lbx": lbx, "ubx": ubx, "lbg": nlp.g_lo, "ubg": np.inf}
         warm = lam is not None and lam[1].size == nlp.n_g
@@ -197,7 +198,7 @@ def plan(
             kind = "infeasible" if "Infeasible" in status else "failed"
             rep = PlanReport(status=kind, solver_status=status, rounds=rounds, iterations=iterations,
                              collocation_points=int(slots[1].sum()), initial_cost=initial_cost, initial_guess=guess,
-                             solve_time=time.perf_counter() - t_start, built=built_any,
+                             solve_time=time.perf_counter() - t_start, built=built_any, loaded=loaded_any,
                              message=f"IPOPT: {status}")  # fmt: skip
             raise PlanningError(f"planning failed: IPOPT returned {status} in round {rounds}", rep.to_dict())
         z = np.asarray(sol["x"]).ravel()
@@ -227,8 +228,14 @@ def plan(
             lam = None
         slots = grown
     ok = done and chk["worst_room_violation"] <= 1e-9
-    rep = PlanReport(status="solved" if ok else "unverified", solve_time=time.perf_counter() - t_start,
-                     built=built_any, message="" if ok else "tolerances not met", **rep_kw)  # fmt: skip
+    rep = PlanReport(
+        status="solved" if ok else "unverified",
+        solve_time=time.perf_counter() - t_start,
+        built=built_any,
+        loaded=loaded_any,
+        message="" if ok else "tolerances not met",
+        **rep_kw,
+    )
     if not ok:
         raise PlanningError(
             f"planning failed: after {rounds} rounds the worst penetration is {rep.worst_penetration:.3g} m "

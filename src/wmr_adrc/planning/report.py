@@ -48,7 +48,9 @@ class PlanReport:
     solve_time : float
         Wall time [s] of :func:`plan` (including NLP construction unless cached).
     built : bool
-        True if the NLP was constructed in this call (not taken from the cache).
+        True if an NLP was constructed in this call (not taken from a cache).
+    loaded : bool
+        True if an NLP was loaded from a compiled library on disk in this call.
     message : str
     """
 
@@ -70,6 +72,7 @@ class PlanReport:
     check_step: float = 1e-3
     solve_time: float = float("nan")
     built: bool = False
+    loaded: bool = False
     message: str = ""
 
     def to_dict(self) -> dict:
