@@ -129,6 +129,14 @@ class BSplineReference(Reference):
                 out[m] = spl(t).T
         return out
 
+    def to_config(self) -> dict:
+        """The ``[reference]`` table: the one it was read from, else the spline inline (``kind = "spline"``)."""
+        if self.config is not None:
+            return dict(self.config)
+        d = self.to_dict()
+        return {"kind": "spline", "degree": d["degree"], "duration": d["duration"], "knots": d["knots"],
+                "coefficients": d["coefficients"]}  # fmt: skip
+
     # -- file I/O ----------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The JSON-ready description (see the module docstring)."""
@@ -181,10 +189,6 @@ class BSplineReference(Reference):
         return f"BSplineReference(degree={self.degree}, coefficients={n}, duration={self.duration})"
 
 
-#: The former name of :class:`BSplineReference`, kept for existing code.
-SplineReference = BSplineReference
-
-
 def basis_matrices(knots: np.ndarray, degree: int, tau, orders=(0, 1, 2)) -> list[np.ndarray]:
     """B-spline basis and its derivatives at given points, as dense matrices.
 
@@ -208,3 +212,7 @@ def basis_matrices(knots: np.ndarray, degree: int, tau, orders=(0, 1, 2)) -> lis
     eye = BSpline(knots, np.eye(n), degree, extrapolate=True)
     tau = np.asarray(tau, dtype=float)
     return [(eye if m == 0 else eye.derivative(m))(tau) for m in orders]
+
+
+#: former name
+SplineReference = BSplineReference
