@@ -425,3 +425,57 @@ def test_relaxed_grid_refuses_only_what_is_infeasible(gap, blocked):
     assert (got is not None) == blocked
     if blocked:
         assert got == [0, 1]
+
+
+# ---------------------------------------------------------------------------------------
+# the best route, not the nearest (issue 12): route classes
+# ---------------------------------------------------------------------------------------
+
+#: Six obstacles in an off-origin room (found by benchmarks/stress_planner.py --seed 3,
+#: rounded): the class of the first guess (every obstacle on the same side) costs 9.72,
+#: going left of r2 and right of the rest costs 8.33.
+CLUSTER = PlanningProblem(
+    start=(0.777, -2.448, -2.080),
+    goal=(6.743, 2.107, 0.079),
+    duration=12.855,
+    start_speed=0.3,
+    room=Room(0.277, 7.243, -2.948, 2.607),
+    obstacles=(
+        RectangleObstacle(2.836, 3.314, -1.056, -0.472, name="r0"),
+        CircleObstacle((3.992, 1.328), 0.425, name="c1"),
+        RectangleObstacle(5.033, 5.828, 0.204, 1.054, name="r2"),
+        RectangleObstacle(2.284, 2.758, -0.716, -0.307, name="r3"),
+        RectangleObstacle(2.538, 3.204, -0.367, -0.084, name="r4"),
+        CircleObstacle((3.213, 0.564), 0.235, name="c5"),
+    ),
+    clearance=0.2,
+)
+
+
+@pytest.fixture(scope="module")
+def cluster_plans():
+    return plan(CLUSTER), plan(CLUSTER, PlannerOptions(routes=1))
+
+
+def test_route_classes_find_the_cheaper_route(cluster_plans, tmp_path):
+    best, nearest = cluster_plans
+    check_path(CLUSTER, best.save(tmp_path / "best.json"))
+    assert best.report.status == "solved"
+    assert nearest.report.cost > 1.1 * best.report.cost  # the old planner's route: > 10 % dearer
+    solved = [r for r in best.report.routes if r["status"] == "solved"]
+    assert best.report.cost == min(r["cost"] for r in solved)
+    assert len({r["class"] for r in best.report.routes}) == len(best.report.routes)  # distinct classes
+    assert spline_cost(best) == pytest.approx(best.report.cost, rel=1e-12)
+
+
+def test_route_classes_match_multistart(cluster_plans):
+    """Descents from hand-picked routes (a multi-start) do not beat the class search by more than 0.1 %."""
+    best, _ = cluster_plans
+    costs = []
+    for via in ([(2.64, -1.70)], [(2.60, -1.85), (1.98, -2.13)], [(6.80, -2.25)], [(0.73, -0.64), (1.93, 0.77)]):
+        try:
+            costs.append(plan(CLUSTER, via=via).report.cost)
+        except PlanningError:
+            pass
+    assert len(costs) >= 2
+    assert best.report.cost <= min(costs) * (1 + 1e-3)

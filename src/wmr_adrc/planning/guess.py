@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import binary_dilation
@@ -14,7 +15,21 @@ from wmr_adrc.planning.problem import PlannerOptions, PlanningProblem
 from wmr_adrc.trajectories.bspline import BSplineReference, basis_matrices, clamped_knots
 from wmr_adrc.trajectories.polynomial import hermite_reference
 
-__all__ = ["OccupancyGrid", "collides", "grid_path", "initial_guess", "no_path_between"]
+__all__ = [
+    "Candidate",
+    "OccupancyGrid",
+    "candidate_guesses",
+    "class_obstacles",
+    "class_routes",
+    "collides",
+    "crossings",
+    "grid_path",
+    "initial_guess",
+    "no_path_between",
+    "route_guess",
+    "sides",
+    "signature",
+]
 
 
 def _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=1e-6) -> np.ndarray:
@@ -65,15 +80,23 @@ class OccupancyGrid:
     point is within ``h / sqrt(2)``), so *no* grid path proves that there is no path.
     """
 
-    def __init__(self, problem: PlanningProblem, a, b, extra: float | None = None, cells: int = 90):
-        pts = np.array([a, b])
+    @staticmethod
+    def bounds(problem: PlanningProblem, a, b) -> tuple[np.ndarray, np.ndarray]:
+        """Corners of the gridded box: the room, or the obstacles' centres and a, b widened by 1 m."""
         if problem.room is not None:
-            lo = np.array([problem.room.xmin, problem.room.ymin])
-            hi = np.array([problem.room.xmax, problem.room.ymax])
-        else:
-            ext = [np.array(o.center) for o in problem.obstacles]
-            allp = np.vstack([pts, *ext]) if ext else pts
-            lo, hi = allp.min(0) - 1.0, allp.max(0) + 1.0
+            return np.array([problem.room.xmin, problem.room.ymin]), np.array([problem.room.xmax, problem.room.ymax])
+        ext = [np.array(o.center) for o in problem.obstacles]
+        allp = np.vstack([np.array([a, b]), *ext]) if ext else np.array([a, b])
+        return allp.min(0) - 1.0, allp.max(0) + 1.0
+
+    @classmethod
+    def spacing(cls, problem: PlanningProblem, a, b, cells: int = 90) -> float:
+        """Node spacing h [m] of the grid with ``cells`` cells along its longer side."""
+        lo, hi = cls.bounds(problem, a, b)
+        return float(np.max(hi - lo)) / cells
+
+    def __init__(self, problem: PlanningProblem, a, b, extra: float | None = None, cells: int = 90):
+        lo, hi = self.bounds(problem, a, b)
         h = float(np.max(hi - lo)) / cells
         nx, ny = int(np.ceil((hi[0] - lo[0]) / h)) + 1, int(np.ceil((hi[1] - lo[1]) / h)) + 1
         gx, gy = np.meshgrid(lo[0] + h * np.arange(nx), lo[1] + h * np.arange(ny), indexing="ij")
@@ -91,14 +114,14 @@ class OccupancyGrid:
             cols.append(idx[i0 + di : i1 + di, j0 + dj : j1 + dj][ok])
             wts.append(np.full(int(ok.sum()), h * math.hypot(di, dj)))
         r_, c_, w_ = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+        self.edges = (r_, c_, w_)
         self.graph = coo_matrix((w_, (r_, c_)), shape=(nx * ny, nx * ny)).tocsr()
         self.flat_free = np.flatnonzero(self.free.ravel())
 
     @classmethod
     def relaxed(cls, problem: PlanningProblem, a, b, cells: int = 90) -> OccupancyGrid:
         """The over-approximating grid of a problem with a room (see the class docstring)."""
-        r = problem.room
-        h = max(r.xmax - r.xmin, r.ymax - r.ymin) / cells  # the spacing __init__ will use
+        h = cls.spacing(problem, a, b, cells)
         return cls(problem, a, b, extra=-(h / math.sqrt(2.0)) - 1e-9, cells=cells)
 
     def nearest(self, q) -> int:
@@ -173,53 +196,199 @@ def no_path_between(problem: PlanningProblem) -> list[int] | None:
     return g.blocking(a, b)
 
 
-def initial_guess(
-    problem: PlanningProblem, options: PlannerOptions, knots, force_grid: bool = False
-) -> tuple[np.ndarray, float, float, str]:
-    """Control points (2, n), boundary speeds and the guess's kind (``"hermite"`` or ``"grid"``)."""
+@dataclass
+class Candidate:
+    """A first guess: control points (2, n), boundary speeds, kind, route class and length."""
+
+    c: np.ndarray
+    s0: float
+    s1: float
+    guess: str  # "hermite", "grid" or "hermite (no grid path)"
+    signature: int = 0
+    length: float = float("nan")
+    poly: np.ndarray | None = None  # the route (m, 2) it follows
+
+
+def _speeds(problem: PlanningProblem, length: float) -> tuple[float, float]:
+    s = max(length / problem.duration, problem.min_speed)
+    if problem.max_speed is not None:
+        s = min(s, 0.5 * (problem.min_speed + problem.max_speed))
+    return problem.start_speed or s, problem.goal_speed or s
+
+
+def route_guess(problem: PlanningProblem, options: PlannerOptions, knots, poly: np.ndarray):
+    """Spline (control points (2, n), s0, s1) along a polyline (m, 2) at constant speed, meeting the boundary."""
+    T = problem.duration
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    poly = poly[np.concatenate([[True], seg > 1e-9])]
+    arc = np.concatenate([[0.0], np.cumsum(seg[seg > 1e-9])])
+    s0, s1 = _speeds(problem, arc[-1])
+    tau_s = np.linspace(0, 1, 40 * options.intervals + 1)
+    pts = np.vstack([np.interp(tau_s * arc[-1], arc, poly[:, i]) for i in range(2)])
+    return _boundary_fit(knots, options.degree, T, tau_s, pts, problem, s0, s1, smooth=1e-5), s0, s1
+
+
+def candidate_guesses(problem: PlanningProblem, options: PlannerOptions, knots, routes: int | None = None) -> list:
+    """First guesses of distinct route classes, the old single guess first.
+
+    1) the cubic Hermite between the poses if it is collision-free; 2) the shortest grid
+    route of every class (:func:`class_routes`), leaving and arriving along the boundary
+    headings, shortest first, one per class. With ``routes = 1`` only the first of these.
+    If the guarded grid has no route, one from an unguarded finer grid (a tight passage);
+    if there is none either, the colliding Hermite, kind ``"hermite (no grid path)"``.
+    """
+    routes = options.routes if routes is None else routes
     k, T = options.degree, problem.duration
     (x0, y0, th0), (x1, y1, th1) = problem.start, problem.goal
     a, b = np.array([x0, y0]), np.array([x1, y1])
     L = float(np.linalg.norm(b - a))
+    rays = class_obstacles(problem)
 
-    def speeds(length):
-        s = max(length / T, problem.min_speed)
-        if problem.max_speed is not None:
-            s = min(s, 0.5 * (problem.min_speed + problem.max_speed))
-        return problem.start_speed or s, problem.goal_speed or s
-
-    # 1) cubic Hermite between the poses (exactly representable for degree >= 3)
-    s0, s1 = speeds(max(L, 1e-3))
+    s0, s1 = _speeds(problem, max(L, 1e-3))
     herm = hermite_reference(problem.start, problem.goal, s0, s1, T)
     tau_s = np.linspace(0, 1, 40 * options.intervals + 1)
-    pts = herm(tau_s * T)
-    c = _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=0.0)
-    ref = BSplineReference(clamped_knots(T, options.intervals, k), c, k, T)
-    tt = np.linspace(0, T, 2001)
-    xy = ref(tt)
-    if not force_grid and not np.any(collides(problem, xy[0], xy[1], 0.0)):
-        return c, s0, s1, "hermite"
+    c = _boundary_fit(knots, k, T, tau_s, herm(tau_s * T), problem, s0, s1, smooth=0.0)
+    xy = BSplineReference(clamped_knots(T, options.intervals, k), c, k, T)(np.linspace(0, T, 2001))
+    out = []
+    if not np.any(collides(problem, xy[0], xy[1], 0.0)):
+        length = float(np.sum(np.hypot(np.diff(xy[0]), np.diff(xy[1]))))
+        out.append(Candidate(c, s0, s1, "hermite", signature(problem, xy.T, rays), length, xy.T[::20]))
+        if routes <= 1:
+            return out
 
-    # 2) shortest path on a grid, leaving and arriving along the boundary headings
     lead = min(0.3, 0.15 * max(L, 0.2))
     a1 = a + lead * np.array([math.cos(th0), math.sin(th0)])
     b1 = b - lead * np.array([math.cos(th1), math.sin(th1)])
     ends_ok = not np.any(collides(problem, np.array([a1[0], b1[0]]), np.array([a1[1], b1[1]]), 0.0))
     p, q = (a1, b1) if ends_ok else (a, b)
-    poly = grid_path(problem, p, q)
-    if poly is None:  # a tight passage: no guard band round the inflated obstacles
-        poly = grid_path(problem, p, q, OccupancyGrid(problem, p, q, extra=0.0, cells=180))
-    if poly is None:
-        return c, s0, s1, "hermite (no grid path)"
-    poly = np.vstack([a, poly, b]) if ends_ok else poly
-    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-    keep = np.concatenate([[True], seg > 1e-9])
-    poly = poly[keep]
-    arc = np.concatenate([[0.0], np.cumsum(seg[seg > 1e-9])])
-    s0, s1 = speeds(arc[-1])
-    tau_s = np.linspace(0, 1, 40 * options.intervals + 1)
-    pts = np.vstack([np.interp(tau_s * arc[-1], arc, poly[:, i]) for i in range(2)])
-    c = _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=1e-5)
-    return c, s0, s1, "grid"
+    found = []
+    if routes > 1:  # a thin guard band only: a class through a narrow passage is still found
+        h = OccupancyGrid.spacing(problem, p, q)
+        found = class_routes(problem, p, q, rays, OccupancyGrid(problem, p, q, extra=0.25 * h + 0.01))
+    if not found:
+        poly = grid_path(problem, p, q)
+        if poly is None:  # a tight passage: no guard band round the inflated obstacles
+            poly = grid_path(problem, p, q, OccupancyGrid(problem, p, q, extra=0.0, cells=180))
+        found = [] if poly is None else [(0, float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1))), poly)]
+    seen = {cand.signature for cand in out}
+    for _sig, length, poly in found:
+        full = np.vstack([a, poly, b]) if ends_ok else poly
+        sig = signature(problem, full, rays)
+        if sig in seen:
+            continue
+        seen.add(sig)
+        cr, r0, r1 = route_guess(problem, options, knots, full)
+        out.append(Candidate(cr, r0, r1, "grid", sig, length, full))
+    if not out:
+        out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
+    return out
 
 
+def initial_guess(
+    problem: PlanningProblem, options: PlannerOptions, knots, force_grid: bool = False
+) -> tuple[np.ndarray, float, float, str]:
+    """The single first guess of the former planner: ``(control points (2, n), s0, s1, kind)``."""
+    cands = candidate_guesses(problem, options, knots, routes=1)
+    if force_grid:
+        cands = [c for c in candidate_guesses(problem, options, knots, routes=2) if c.guess == "grid"] or cands
+    first = cands[0]
+    return first.c, first.s0, first.s1, first.guess
+
+
+# ---------------------------------------------------------------------------------------
+# homotopy classes: which side of each obstacle a route passes
+# ---------------------------------------------------------------------------------------
+#: Largest number of obstacles whose sides are told apart (2^n classes on the grid).
+MAX_CLASS_OBSTACLES = 6
+
+
+def class_obstacles(problem: PlanningProblem) -> list[int]:
+    """The obstacles whose sides define a route's class: all, or the ones nearest the straight line."""
+    n = len(problem.obstacles)
+    if n <= MAX_CLASS_OBSTACLES:
+        return list(range(n))
+    a, b = np.array(problem.start[:2]), np.array(problem.goal[:2])
+    s = np.linspace(0.0, 1.0, 201)[:, None]
+    line = a + s * (b - a)
+    d = [float(o.signed_distance(line[:, 0], line[:, 1]).min()) for o in problem.obstacles]
+    return sorted(np.argsort(d)[:MAX_CLASS_OBSTACLES].tolist())
+
+
+def crossings(problem: PlanningProblem, P: np.ndarray, Q: np.ndarray, rays: list[int]) -> np.ndarray:
+    """Bit mask per segment P[j] -> Q[j]: bit i set if it crosses the upward ray from obstacle rays[i]'s centre.
+
+    A route's class is the parity of its crossings of every ray (the XOR of its segments'
+    masks): two routes with different parities pass some obstacle on different sides.
+    """
+    m = np.zeros(len(P), dtype=np.int64)
+    for bit, i in enumerate(rays):
+        cx, cy = problem.obstacles[i].center
+        x1, x2 = P[:, 0], Q[:, 0]
+        across = (x1 < cx) != (x2 < cx)
+        dx = np.where(across, x2 - x1, 1.0)
+        y = P[:, 1] + (cx - x1) / dx * (Q[:, 1] - P[:, 1])
+        m |= (across & (y > cy)).astype(np.int64) << bit
+    return m
+
+
+def signature(problem: PlanningProblem, poly: np.ndarray, rays: list[int]) -> int:
+    """The class (crossing parities) of a polyline, shape (m, 2)."""
+    if len(poly) < 2:
+        return 0
+    return int(np.bitwise_xor.reduce(crossings(problem, poly[:-1], poly[1:], rays)))
+
+
+def class_routes(problem: PlanningProblem, a, b, rays: list[int], grid: OccupancyGrid | None = None) -> list:
+    """The shortest grid route of every class from a to b: ``[(signature, length, polyline)]``, shortest first.
+
+    Dijkstra on the grid lifted to (node, crossing parities): 2^len(rays) copies of the
+    grid, an edge changing the parities of the rays it crosses. Polylines are shortcut
+    (line of sight, guarded) and keep their class (a shortcut that would change it is
+    not taken).
+    """
+    g = grid or OccupancyGrid(problem, a, b)
+    if g.flat_free.size == 0:
+        return []
+    ns = 1 << len(rays)
+    r_, c_, w_ = g.edges
+    xy = np.stack([g.gx.ravel(), g.gy.ravel()], axis=1)
+    mask = crossings(problem, xy[r_], xy[c_], rays)
+    st = np.arange(ns)
+    rows = (r_[:, None] * ns + st[None, :]).ravel()
+    cols = (c_[:, None] * ns + (st[None, :] ^ mask[:, None])).ravel()
+    nn = xy.shape[0] * ns
+    G = coo_matrix((np.repeat(w_, ns), (rows, cols)), shape=(nn, nn)).tocsr()
+    ia, ib = g.nearest(a), g.nearest(b)
+    dist, pred = dijkstra(G, directed=False, indices=ia * ns, return_predecessors=True)
+    out = []
+    for sgn in range(ns):
+        end = ib * ns + sgn
+        if not np.isfinite(dist[end]):
+            continue
+        chain = [end]
+        while chain[-1] != ia * ns:
+            chain.append(int(pred[chain[-1]]))
+        cells = xy[np.array(chain[::-1]) // ns]
+        poly = np.vstack([a, cells, b])
+        short = _shortcut(problem, poly, g.h, max(0.5 * g.extra, 0.0))
+        if signature(problem, short, rays) != signature(problem, poly, rays):
+            short = poly
+        out.append((signature(problem, short, rays), float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1))),
+                    short))  # fmt: skip
+    out.sort(key=lambda r: r[1])
+    return out
+
+
+def sides(problem: PlanningProblem, x: np.ndarray, y: np.ndarray) -> dict:
+    """Which side of each obstacle a sampled path passes: ``{name: "left" | "right"}`` (direction of travel).
+
+    "left" means the path goes round the obstacle's left side (the obstacle on its right),
+    judged at the closest approach.
+    """
+    out = {}
+    dx, dy = np.gradient(x), np.gradient(y)
+    for i, o in enumerate(problem.obstacles):
+        j = int(np.argmin(o.signed_distance(x, y)))
+        cross = dx[j] * (o.center[1] - y[j]) - dy[j] * (o.center[0] - x[j])
+        out[o.name or f"{o.kind}{i}"] = "left" if cross < 0 else "right"
+    return out

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from wmr_adrc.errors import ConfigError, PlanningError
 from wmr_adrc.planning.basis import assemble, end_weights, interval_of, place_slots
-from wmr_adrc.planning.guess import initial_guess, no_path_between
+from wmr_adrc.planning.guess import Candidate, candidate_guesses, no_path_between, route_guess, sides
 from wmr_adrc.planning.nlp import DEFAULT_CACHE, SPARE_SLOTS, SolverCache, nlp_params, solve_once, structure
 from wmr_adrc.planning.problem import PlannerOptions, PlanningProblem, Room
 from wmr_adrc.planning.report import PlanReport
@@ -67,7 +68,11 @@ def _new_points(grid: dict, problem: PlanningProblem, options: PlannerOptions, r
 
 
 def plan(
-    problem: PlanningProblem, options: PlannerOptions | None = None, *, cache: SolverCache | None = None
+    problem: PlanningProblem,
+    options: PlannerOptions | None = None,
+    *,
+    cache: SolverCache | None = None,
+    via=None,
 ) -> BSplineReference:
     """Plan the optimal flat B-spline reference for ``problem``.
 
@@ -77,6 +82,9 @@ def plan(
     options : PlannerOptions, optional
     cache : SolverCache, optional
         Where built NLPs are kept; default :data:`~wmr_adrc.planning.nlp.DEFAULT_CACHE`.
+    via : array_like, shape (m, 2), optional
+        Plan only from the route start -> these points [m] -> goal (the route the user
+        means, or one start of a multi-start); default: the route classes of the grid.
 
     Returns
     -------
@@ -119,20 +127,6 @@ def plan(
 
     knots_tau = clamped_knots(1.0, options.intervals, k)
     knots_t = clamped_knots(T, options.intervals, k)
-    c0, s0, s1, guess = initial_guess(problem, options, knots_tau)
-    if guess == "hermite (no grid path)":
-        blockers = no_path_between(problem)
-        if blockers is not None:  # proved on the relaxed grid: no path keeps the clearance
-            names = ", ".join(problem.obstacles[i].name or f"{problem.obstacles[i].kind}{i}" for i in blockers)
-            _refuse(
-                problem,
-                f"infeasible: no path from start to goal keeps the clearance {problem.clearance:g} m; "
-                f"blocked by {names or 'the room walls'}",
-                t_start,
-                guess,
-            )
-    guess_ref = BSplineReference(knots_t, c0, k, T)
-    initial_cost = spline_cost(guess_ref, options)
 
     # bounds: room box on the control points (convex hull => every t), boundary speeds
     n = knots_tau.size - k - 1
@@ -153,18 +147,148 @@ def plan(
                     f"must be <= {max(cap, 0.0):.3g} m/s to keep the spline in the room)", t_start)  # fmt: skip
         lbx = np.append(lbx, lo)
         ubx = np.append(ubx, hi)
-    s0, s1 = float(np.clip(s0, lbx[-2], ubx[-2])), float(np.clip(s1, lbx[-1], ubx[-1]))
-    z = np.concatenate([c0[:, 2:-2].ravel(), [s0, s1]])
-    z = z_init = np.clip(z, lbx, ubx)
 
+    if via is not None:
+        pts = np.asarray(via, dtype=float).reshape(-1, 2)
+        if not np.all(np.isfinite(pts)):
+            raise ConfigError("plan: via points must be finite (x, y) pairs")
+        poly = np.vstack([problem.start[:2], pts, problem.goal[:2]])
+        cr, r0, r1 = route_guess(problem, options, knots_tau, poly)
+        length = float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1)))
+        cands = [Candidate(cr, r0, r1, "via", 0, length, poly)]
+    else:
+        cands = candidate_guesses(problem, options, knots_tau)
+    if cands[0].guess == "hermite (no grid path)":
+        blockers = no_path_between(problem)
+        if blockers is not None:  # proved on the relaxed grid: no path keeps the clearance
+            names = ", ".join(problem.obstacles[i].name or f"{problem.obstacles[i].kind}{i}" for i in blockers)
+            _refuse(
+                problem,
+                f"infeasible: no path from start to goal keeps the clearance {problem.clearance:g} m; "
+                f"blocked by {names or 'the room walls'}",
+                t_start,
+                cands[0].guess,
+            )
+
+    # route classes: a first solve (no refinement) of each, in order of length, skipping a
+    # class whose estimate (J >= L^2 / T + turn_weight Theta^2 / T, with L and Theta of its
+    # grid route shrunk for the guard band) cannot beat the best first solve; then the full
+    # descent (refinement and verification) of the classes in order of their first cost,
+    # until the next first cost exceeds the best verified cost
+    best, first_fail, tried = None, None, []
+    iterations = rounds = 0
+    built_any = loaded_any = False
+    screened = []
+    for cand in cands:
+        bound = _estimate(problem, options, cand)
+        entry = {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
+        if len(screened) >= options.routes:
+            break
+        best1 = min((a.rep_kw["cost"] for _, a in screened if "cost" in a.rep_kw), default=np.inf)
+        if bound >= best1:
+            tried.append({**entry, "status": "skipped (estimate)"})
+            continue
+        one = 1 if len(cands) > 1 else options.max_rounds
+        att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, one)
+        screened.append((entry, att))
+    for entry, att in sorted(screened, key=lambda ea: ea[1].rep_kw.get("cost", np.inf)):
+        first = att
+        iterations += att.iterations
+        rounds += att.rounds
+        built_any |= att.built
+        loaded_any |= att.loaded
+        if att.status == "unverified" and att.rounds < options.max_rounds and "cost" in att.rep_kw:
+            if best is not None and att.rep_kw["cost"] >= best.rep_kw["cost"]:
+                tried.append({**entry, "status": "not refined", "first_cost": att.rep_kw["cost"]})
+                continue
+            att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, att.cand, options.max_rounds)
+            iterations += att.iterations
+            rounds += att.rounds
+            built_any |= att.built
+            loaded_any |= att.loaded
+        cost = att.rep_kw.get("cost", float("nan"))
+        tried.append({**entry, "status": att.status, "cost": cost, "first_cost": first.rep_kw.get("cost"),
+                      "rounds": att.rounds, "sides": att.sides})  # fmt: skip
+        if att.status == "solved" and (best is None or cost < best.rep_kw["cost"]):
+            best = att
+        elif att.status != "solved" and first_fail is None:
+            first_fail = att
+    if best is None:
+        att = first_fail
+        rep = PlanReport(
+            status=att.status,
+            solve_time=time.perf_counter() - t_start,
+            built=built_any,
+            loaded=loaded_any,
+            message=att.message,
+            routes=tried,
+            **{**att.rep_kw, "rounds": rounds, "iterations": iterations},
+        )
+        raise PlanningError(att.error, rep.to_dict())
+    rep = PlanReport(
+        status="solved",
+        solve_time=time.perf_counter() - t_start,
+        built=built_any,
+        loaded=loaded_any,
+        routes=tried,
+        **{**best.rep_kw, "rounds": rounds, "iterations": iterations},
+    )
+    ref = best.ref
+    ref.report, ref.problem = rep, problem
+    return ref
+
+
+@dataclass
+class _Descent:
+    """What one descent from one first guess gave."""
+
+    status: str  # "solved", "unverified", "failed" or "infeasible"
+    ref: BSplineReference | None
+    rep_kw: dict
+    iterations: int
+    rounds: int
+    built: bool
+    loaded: bool
+    message: str = ""
+    error: str = ""
+    sides: dict | None = None
+    cand: object = None
+
+
+def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
+    """Estimate from below of the cost of a route class: ``(0.9 L)^2 / T + turn_weight (0.5 Theta)^2 / T``.
+
+    By Cauchy-Schwarz ``int v^2 dt >= L^2 / T`` and ``int w^2 dt >= Theta^2 / T`` for a path
+    of length L and total absolute turning Theta; L and Theta are those of the class's
+    grid route (heading changes at its corners, from the start heading, to the goal
+    heading), shrunk by 10 % and 50 % because that route is a guarded polyline.
+    """
+    if cand.poly is None or len(cand.poly) < 2 or options.cost != "energy":
+        return 0.0
+    d = np.diff(cand.poly, axis=0)
+    d = d[np.hypot(d[:, 0], d[:, 1]) > 1e-9]
+    length = float(np.sum(np.hypot(d[:, 0], d[:, 1])))
+    ang = np.concatenate([[problem.start[2]], np.arctan2(d[:, 1], d[:, 0]), [problem.goal[2]]])
+    turn = float(np.sum(np.abs((np.diff(ang) + np.pi) % (2 * np.pi) - np.pi)))
+    T = problem.duration
+    return (0.9 * length) ** 2 / T + options.turn_weight * (0.5 * turn) ** 2 / T
+
+
+def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_rounds: int) -> _Descent:
+    """Solve, check densely, refine, from one first guess; never raises for a failed solve."""
+    k, T = options.degree, problem.duration
+    m = knots_tau.size - k - 1 - 4
+    c0, guess = cand.c, cand.guess
+    initial_cost = spline_cost(BSplineReference(knots_t, c0, k, T), options)
+    s0, s1 = float(np.clip(cand.s0, lbx[-2], ubx[-2])), float(np.clip(cand.s1, lbx[-1], ubx[-1]))
+    z = z_init = np.clip(np.concatenate([c0[:, 2:-2].ravel(), [s0, s1]]), lbx, ubx)
     nint = options.intervals
     tau = np.linspace(0.0, 1.0, options.collocation_per_interval * nint + 1)
     per = options.collocation_per_interval + 1
     slots = place_slots(tau, nint, per)
     iterations, rounds, built_any, loaded_any = 0, 0, False, False
     lam = None
-    status = "not run"
-    rep_kw: dict = {}
+    rep_kw: dict = {"initial_cost": initial_cost, "initial_guess": guess}
     while True:
         rounds += 1
         nlp, source = cache.get(structure(problem, options, per))
@@ -186,21 +310,11 @@ def plan(
             args["p"] = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, c0)
             sol, ok, status, its = solve_once(nlp.solver, args)
             iterations += its
-        if not ok and rounds == 1 and guess == "hermite":  # start again from the grid path
-            c0, s0, s1, guess = initial_guess(problem, options, knots_tau, force_grid=True)
-            initial_cost = spline_cost(BSplineReference(knots_t, c0, k, T), options)
-            args["x0"] = z_init = np.clip(np.concatenate([c0[:, 2:-2].ravel(), [s0, s1]]), lbx, ubx)
-            cz = assemble(z_init, problem, knots_tau, k)
-            args["p"] = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, cz)
-            sol, ok, status, its = solve_once(nlp.solver, args)
-            iterations += its
         if not ok:
             kind = "infeasible" if "Infeasible" in status else "failed"
-            rep = PlanReport(status=kind, solver_status=status, rounds=rounds, iterations=iterations,
-                             collocation_points=int(slots[1].sum()), initial_cost=initial_cost, initial_guess=guess,
-                             solve_time=time.perf_counter() - t_start, built=built_any, loaded=loaded_any,
-                             message=f"IPOPT: {status}")  # fmt: skip
-            raise PlanningError(f"planning failed: IPOPT returned {status} in round {rounds}", rep.to_dict())
+            rep_kw.update(solver_status=status, collocation_points=int(slots[1].sum()))
+            return _Descent(kind, None, rep_kw, iterations, rounds, built_any, loaded_any, f"IPOPT: {status}",
+                            f"planning failed: IPOPT returned {status} in round {rounds}", cand=cand)  # fmt: skip
         z = np.asarray(sol["x"]).ravel()
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         c = assemble(z, problem, knots_tau, k)
@@ -212,13 +326,13 @@ def plan(
             chk["limits"]["worst_violation"] <= options.limit_tolerance
         )
         rep_kw = dict(
-            solver_status=status, rounds=rounds, iterations=iterations, collocation_points=int(slots[1].sum()),
+            solver_status=status, collocation_points=int(slots[1].sum()),
             cost=spline_cost(ref, options), initial_cost=initial_cost, initial_guess=guess, start_speed=s0,
             goal_speed=s1, obstacles=chk["obstacles"], worst_penetration=chk["worst_penetration"],
             worst_room_violation=chk["worst_room_violation"], limits=chk["limits"],
             boundary_error=chk["boundary_error"], check_step=options.check_step,
         )  # fmt: skip
-        if done or rounds >= options.max_rounds or new.size == 0:
+        if done or rounds >= max_rounds or new.size == 0:
             break
         grown = place_slots(new / T, nint, per, slots)
         if grown is None:  # an interval is full: a larger structure (cold start)
@@ -228,22 +342,16 @@ def plan(
             lam = None
         slots = grown
     ok = done and chk["worst_room_violation"] <= 1e-9
-    rep = PlanReport(
-        status="solved" if ok else "unverified",
-        solve_time=time.perf_counter() - t_start,
-        built=built_any,
-        loaded=loaded_any,
-        message="" if ok else "tolerances not met",
-        **rep_kw,
-    )
-    if not ok:
-        raise PlanningError(
-            f"planning failed: after {rounds} rounds the worst penetration is {rep.worst_penetration:.3g} m "
-            f"and the worst limit violation {rep.limits.get('worst_violation', float('nan')):.3g}",
-            rep.to_dict(),
-        )
-    ref.report, ref.problem = rep, problem
-    return ref
+    side = sides(problem, grid["x"], grid["y"])
+    if ok:
+        return _Descent("solved", ref, rep_kw, iterations, rounds, built_any, loaded_any, sides=side, cand=cand)
+    return _Descent(
+        "unverified", ref, rep_kw, iterations, rounds, built_any, loaded_any, "tolerances not met",
+        f"planning failed: after {rounds} rounds the worst penetration is {rep_kw['worst_penetration']:.3g} m "
+        f"and the worst limit violation {rep_kw['limits'].get('worst_violation', float('nan')):.3g}",
+        side,
+        cand,
+    )  # fmt: skip
 
 
 def _speed_cap(x: float, y: float, theta: float, sign: float, scale: float, room: Room | None) -> float:

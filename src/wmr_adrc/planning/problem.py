@@ -256,6 +256,11 @@ class PlannerOptions:
         Largest number of solves (first solve plus refinements).
     max_iter : int
         IPOPT iteration limit per solve.
+    routes : int
+        Most homotopy classes (which side of each obstacle) solved, >= 1: the shortest
+        route of each class on the first-guess grid, in order of length, skipping a class
+        whose length alone (``J >= L^2 / T``) cannot beat the best verified cost so far.
+        The cheapest verified solution is returned. 1: only the first guess's class.
     obstacles_per_point : int
         How many obstacles (the nearest to the current path) are constrained at each
         collocation point, >= 1. Keeps the NLP small with many obstacles; the dense
@@ -275,6 +280,7 @@ class PlannerOptions:
     check_step: float = 1e-3
     max_rounds: int = 8
     max_iter: int = 300
+    routes: int = 4
     obstacles_per_point: int = 1
 
     def __post_init__(self):
@@ -292,7 +298,7 @@ class PlannerOptions:
             object.__setattr__(self, k, number(f"reference.{k}", getattr(self, k), nonneg=True))
         for k in ("penetration_tolerance", "limit_tolerance", "check_step"):
             object.__setattr__(self, k, number(f"reference.{k}", getattr(self, k), positive=True))
-        for k in ("max_rounds", "max_iter", "obstacles_per_point"):
+        for k in ("max_rounds", "max_iter", "routes", "obstacles_per_point"):
             object.__setattr__(self, k, _whole(f"reference.{k}", getattr(self, k), 1))
 
     @property

@@ -52,6 +52,13 @@ class PlanReport:
     loaded : bool
         True if an NLP was loaded from a compiled library on disk in this call.
     message : str
+    routes : list of dict
+        The route classes tried, in order: ``class`` (crossing-parity signature),
+        ``guess``, ``length`` [m] of its grid route, ``bound`` (``(0.9 length)^2 / T``),
+        ``status`` (``"solved"``, ``"unverified"``, ``"failed"``, ``"infeasible"`` or
+        ``"skipped (length bound)"``), and for solved ones ``cost``, ``rounds`` and
+        ``sides`` (``{obstacle: "left" | "right"}``: which side the path goes round). The
+        result is the cheapest solved one; ``rounds`` and ``iterations`` above are totals.
     """
 
     status: str = "not run"
@@ -74,6 +81,7 @@ class PlanReport:
     built: bool = False
     loaded: bool = False
     message: str = ""
+    routes: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """Plain dict (JSON-ready; NaN stays NaN)."""
