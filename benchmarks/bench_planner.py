@@ -142,6 +142,45 @@ def fresh_process_times(n: int) -> dict:
     return {"plan": plan_t, "wall": wall, "loaded": loaded}
 
 
+def door(gap: float, clearance: float = 0.2):
+    """Paper room cut at y = 3 by two benches from the walls to a door of width ``gap`` [m] at x = 2."""
+    from wmr_adrc import planning
+
+    obs = (planning.RectangleObstacle(-1.0, 2.0 - gap / 2, 2.9, 3.1, name="left bench"),
+           planning.RectangleObstacle(2.0 + gap / 2, 5.0, 2.9, 3.1, name="right bench"))  # fmt: skip
+    return planning.paper_problem(obstacles=obs, clearance=clearance, start=(0.5, 0.5, math.radians(45.0)))
+
+
+def hard_cases() -> list[str]:
+    """Timings of the issue's hard cases: an infeasible room, and tight doors (cold in-process, then warm)."""
+    from wmr_adrc import planning
+    from wmr_adrc.errors import PlanningError
+
+    w = (4.0 - 3 * 0.2) / 2  # two benches leaving three 0.2 m gaps, clearance 0.5 m: infeasible
+    blocked = planning.paper_problem(
+        obstacles=(planning.RectangleObstacle(0.2, 0.2 + w, 2.9, 3.1, name="left bench"),
+                   planning.RectangleObstacle(0.4 + w, 0.4 + 2 * w, 2.9, 3.1, name="right bench")),
+        clearance=0.5, start=(0.5, 0.5, math.radians(45.0)))  # fmt: skip
+    lines = []
+    t0 = time.perf_counter()
+    try:
+        planning.plan(blocked)
+        lines.append("infeasible room: NOT refused")
+    except PlanningError as exc:
+        ms = 1e3 * (time.perf_counter() - t0)
+        lines.append(f"infeasible room (0.2 m gaps, clearance 0.5 m): refused in {ms:.0f} ms ({exc})")
+    cache = planning.SolverCache(directory=None)
+    for gap in (0.5, 0.42):
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            rep = planning.plan(door(gap), cache=cache).report
+            dt = time.perf_counter() - t0
+            lines.append(f"door {gap} m (clearance 0.2 m), {label}: {dt:.2f} s, {rep.rounds} solves, "
+                         f"{rep.iterations} IPOPT iterations, {rep.collocation_points} collocation points, "
+                         f"worst penetration {rep.worst_penetration:.1e} m")  # fmt: skip
+    return lines
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15, help="timed runs of our planner (median reported)")
@@ -177,6 +216,7 @@ def main(argv=None) -> int:
         )  # fmt: skip
 
     fresh = fresh_process_times(args.fresh)
+    hard = hard_cases()
 
     pc_times, pc_cpu, pc = [], [], None
     for _ in range(args.pc_repeat):
@@ -211,6 +251,8 @@ def main(argv=None) -> int:
               f"median {1e3 * statistics.median(p):.0f} ms (min {1e3 * p[0]:.0f}, max {1e3 * p[-1]:.0f}); whole "
               f"process median {statistics.median(w):.2f} s; 150 ms target "
               f"{'met' if statistics.median(p) <= 0.15 else 'NOT met'}")  # fmt: skip
+    for line in hard:
+        print(line)
     ours = rows[0][1]
     print(f"ratio python-control / wmr_adrc (same problem, fixed speeds, medians): {pc_med / ours:.1f}x")
     print(f"python-control: success={pc_ok}, {args.points} time points, {args.pc_repeat} runs")
