@@ -213,6 +213,7 @@ def plan(
             best = att
         elif att.status != "solved" and first_fail is None:
             first_fail = att
+    tried.sort(key=lambda e: e["length"])  # in the order of the classes' route lengths
     if best is None:
         att = first_fail
         rep = PlanReport(
