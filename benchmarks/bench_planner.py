@@ -14,11 +14,13 @@ Both get the same boundary poses and the same fixed boundary speeds (python-cont
 needs the boundary inputs; its flat flag also fixes the boundary accelerations, from
 ``u = (v, w = 0)`` and ``v' = 0``). Our planner is also timed on the paper problem as
 defined (free boundary speeds), cold (NLP construction included) and warm (cached), and
-in fresh processes that load the compiled NLP from the disk cache.
+in fresh processes that load the compiled NLP from the disk cache; then the infeasible
+room and the tight doors of issues 11 and 12.
 Each result is checked on the same dense 1 ms grid: worst obstacle penetration (into
 the obstacle inflated by the clearance) and worst room violation.
 
-Run: ``.venv/bin/python benchmarks/bench_planner.py [--repeat N] [--points M]``.
+Run: ``.venv/bin/python benchmarks/bench_planner.py [--repeat N] [--points M] [--repeats R] [--json PATH]``
+(``--repeat``: timed plans in a run; ``--repeats``: whole runs, for medians and spread).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ import time
 import warnings
 
 import numpy as np
+
+from results import add_arguments, run_and_save
 
 
 def unicycle_flat_system():
@@ -151,8 +155,8 @@ def door(gap: float, clearance: float = 0.2):
     return planning.paper_problem(obstacles=obs, clearance=clearance, start=(0.5, 0.5, math.radians(45.0)))
 
 
-def hard_cases() -> list[str]:
-    """Timings of the issue's hard cases: an infeasible room, and tight doors (cold in-process, then warm)."""
+def hard_cases() -> tuple[list[str], dict]:
+    """Timings of the issues' hard cases: an infeasible room, and tight doors (cold in-process, then warm)."""
     from wmr_adrc import planning
     from wmr_adrc.errors import PlanningError
 
@@ -161,13 +165,14 @@ def hard_cases() -> list[str]:
         obstacles=(planning.RectangleObstacle(0.2, 0.2 + w, 2.9, 3.1, name="left bench"),
                    planning.RectangleObstacle(0.4 + w, 0.4 + 2 * w, 2.9, 3.1, name="right bench")),
         clearance=0.5, start=(0.5, 0.5, math.radians(45.0)))  # fmt: skip
-    lines = []
+    lines, nums = [], {}
     t0 = time.perf_counter()
     try:
         planning.plan(blocked)
         lines.append("infeasible room: NOT refused")
     except PlanningError as exc:
         ms = 1e3 * (time.perf_counter() - t0)
+        nums["infeasible_refusal_ms"] = ms
         lines.append(f"infeasible room (0.2 m gaps, clearance 0.5 m): refused in {ms:.0f} ms ({exc})")
     cache = planning.SolverCache(directory=None)
     for gap in (0.5, 0.42):
@@ -175,10 +180,12 @@ def hard_cases() -> list[str]:
             t0 = time.perf_counter()
             rep = planning.plan(door(gap), cache=cache).report
             dt = time.perf_counter() - t0
+            if label == "warm":
+                nums[f"door_{gap}_warm_s"] = dt
             lines.append(f"door {gap} m (clearance 0.2 m), {label}: {dt:.2f} s, {rep.rounds} solves, "
                          f"{rep.iterations} IPOPT iterations, {rep.collocation_points} collocation points, "
                          f"worst penetration {rep.worst_penetration:.1e} m")  # fmt: skip
-    return lines
+    return lines, nums
 
 
 def main(argv=None) -> int:
@@ -188,8 +195,19 @@ def main(argv=None) -> int:
     ap.add_argument("--points", type=int, default=41, help="python-control time points")
     ap.add_argument("--fresh", type=int, default=5, help="fresh processes planning the paper problem")
     ap.add_argument("--speeds", type=float, nargs=2, default=(0.5, 0.3), help="fixed boundary speeds [m/s]")
-    args = ap.parse_args(argv)
+    add_arguments(ap)
+    run_and_save("bench_planner", measure, ap.parse_args(argv), UNITS)
+    return 0
 
+
+UNITS = {"ours_ms": "ms", "ours_free_ms": "ms", "ours_cold_s": "s", "ours_free_cold_s": "s",
+         "python_control_s": "s", "ratio_python_control": "x", "ours_penetration_m": "m",
+         "python_control_penetration_m": "m", "fresh_plan_ms": "ms", "fresh_process_s": "s",
+         "infeasible_refusal_ms": "ms", "door_0.5_warm_s": "s", "door_0.42_warm_s": "s"}  # fmt: skip
+
+
+def measure(args) -> dict:
+    """One run of the benchmark; the numbers of the README table."""
     from wmr_adrc import planning
 
     load_before = os.getloadavg()[0]
@@ -216,7 +234,7 @@ def main(argv=None) -> int:
         )  # fmt: skip
 
     fresh = fresh_process_times(args.fresh)
-    hard = hard_cases()
+    hard, hard_nums = hard_cases()
 
     pc_times, pc_cpu, pc = [], [], None
     for _ in range(args.pc_repeat):
@@ -259,7 +277,12 @@ def main(argv=None) -> int:
     for label, med, *_, rep in rows:
         print(f"{label}: {rep.rounds} round(s), {rep.iterations} IPOPT iterations, cost {rep.cost:.4f}, "
               f"100 ms target {'met' if med <= 0.1 else 'NOT met'} (median {1e3 * med:.0f} ms)")  # fmt: skip
-    return 0
+    return {"ours_ms": 1e3 * rows[0][1], "ours_free_ms": 1e3 * rows[1][1], "ours_cold_s": rows[0][4],
+            "ours_free_cold_s": rows[1][4], "python_control_s": pc_med, "ratio_python_control": pc_med / ours,
+            "ours_penetration_m": max(rows[0][5], rows[1][5]), "python_control_penetration_m": pc_pen,
+            "fresh_plan_ms": 1e3 * statistics.median(fresh["plan"]) if fresh["plan"] else float("nan"),
+            "fresh_process_s": statistics.median(fresh["wall"]) if fresh["wall"] else float("nan"),
+            **hard_nums}  # fmt: skip
 
 
 if __name__ == "__main__":

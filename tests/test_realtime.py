@@ -160,3 +160,12 @@ def test_bumpless_start_from_the_applied_command():
     assert cmd.v == 0.5
 
 
+def test_loop_applies_the_sensor_model_on_catchup_limited():
+    # issue 11 item 11: the example fed the true pose while simulate() applied [sensor] (1.93 apart)
+    from pathlib import Path
+
+    from wmr_adrc.scenario import load_scenario
+
+    s = load_scenario(Path(__file__).parents[1] / "examples" / "catchup_limited.toml")
+    assert s.sensor.noise_xy > 0 and s.sensor.delay_samples > 0 and s.sensor.measurement_period
+    assert _max_dev(realtime_loop(s, "fbadrc"), simulate(s, "fbadrc").series) <= 1e-9

@@ -82,7 +82,7 @@ def test_streaming_metrics_equal_numpy_recomputation(paper, controller):
 @pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
 def test_stateful_controller_reproduces_the_kernel(paper, controller):
     # filterpy habit: the stateful wrapper and the compiled loop are the same law
-    from wmr_adrc.simulation.kernel import rk4_step
+    from wmr_adrc.robot.plant import rk4_step
 
     r = simulate(paper, controller)
     ctl = RealtimeController(paper, controller)

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
+
+from wmr_adrc.errors import ConfigError, WmrAdrcError
+
+#: the estimate times a run of at most this duration [s] of the base scenario and scales it
+PROBE_SECONDS = 10.0
 
 
 def add_parser(sub):
@@ -16,14 +22,63 @@ def add_parser(sub):
     p.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
     p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-runs", type=int, metavar="N",
+                   help="refuse a study of more runs than this (default: the study's max_runs, else 1,000,000)")
+    p.add_argument("--max-steps", type=int, metavar="N",
+                   help="refuse a study of more controller samples than this (default: max_steps, else 1e11)")
     p.set_defaults(func=run)
 
 
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.1f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.1f} min"
+    if seconds < 172800:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def estimate_wall_time(study, workers: int) -> float:
+    """Seconds the study should take: one run of the base scenario per controller, timed here, x variants / workers.
+
+    The second of two runs is timed (the first loads the compiled kernel). Variants that
+    change the duration or rebuild the reference (a planned one) take longer or shorter.
+    """
+    from wmr_adrc.batch.study import base_scenario
+    from wmr_adrc.simulation import simulate
+
+    base = base_scenario(study.base, study.base_dir)
+    probe, scale = base, 1.0
+    if base.duration > PROBE_SECONDS:  # time a shorter run and scale it by the samples
+        try:
+            probe = base.replace(duration=PROBE_SECONDS, metrics={"after": min(base.metrics.after, PROBE_SECONDS / 2)})
+            scale = base.n_samples / probe.n_samples
+        except WmrAdrcError:
+            probe, scale = base, 1.0
+    per_variant = 0.0
+    for c in study.controllers:
+        simulate(probe, c, record=False)
+        t0 = time.perf_counter()
+        simulate(probe, c, record=False)
+        per_variant += (time.perf_counter() - t0) * scale
+    return per_variant * study.n_variants / max(1, min(workers, study.n_chunks))
+
+
 def run(args) -> int:
+    import os
+
     from wmr_adrc.batch import load_study, run_study
 
-    study = load_study(args.study)
+    for flag, v in (("--max-runs", args.max_runs), ("--max-steps", args.max_steps)):
+        if v is not None and v < 1:
+            raise ConfigError(f"{flag}: must be >= 1, got {v}")
+    study = load_study(args.study, max_runs=args.max_runs, max_steps=args.max_steps)
     out = Path(args.out) if args.out else Path("out") / f"sweep-{study.name}"
+    workers = args.workers or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
+    est = estimate_wall_time(study, workers)
+    print(f"study {study.name}: {study.n_variants} variants x {len(study.controllers)} controllers = "
+          f"{study.n_runs} runs; estimated wall time {_duration(est)} on {workers} worker(s)", flush=True)  # fmt: skip
     res = run_study(study, out, engine=args.engine, workers=args.workers, scheduler=args.scheduler,
                     resume=args.resume, progress=False if args.no_progress else None,
                     figures=not args.no_figures)  # fmt: skip

@@ -41,17 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmr_adrc.controllers.laws import (
-    OUT_NU1,
-    OUT_NU2,
-    OUT_SAT,
-    OUT_U1,
-    OUT_U2,
-    OUT_V,
-    OUT_VNEXT,
-    OUT_ZX,
-    controller_step_cs,
-)
+from wmr_adrc.controllers.laws import OUT, controller_step_cs
 from wmr_adrc.jit import njit
 from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
 
@@ -222,7 +212,7 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
 
     ``th0``: the start heading (the continuous heading is unwrapped from it);
     ``noise``: (N, 3) measurement noise or (0, 3); ``out``: the controller's output vector
-    (``out[OUT_U2]`` = the turn rate already applied, ``out[OUT_V]`` = v0); ``st``: status.
+    (``out[OUT.u2]`` = the turn rate already applied, ``out[OUT.v]`` = v0); ``st``: status.
     """
     N = int(pp[PP_NSAMPLES])
     n_sub = int(pp[PP_NSUB])
@@ -260,16 +250,17 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
             mx += noise[k, 0]
             my += noise[k, 1]
             mth += noise[k, 2]
-        controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref[k], obs_P, obs_q, obs_Phi, obs_gnu, obs_gy,
-                           obs_tau, zh, work, out)  # fmt: skip
-        u1 = out[OUT_U1]
-        u2 = out[OUT_U2]
+        # the previous command as sent (v, w) starts the actuator stage's rate limit
+        controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref[k], out[OUT.v], out[OUT.u2],
+                           (obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau), zh, work, out)  # fmt: skip
+        u1 = out[OUT.u1]
+        u2 = out[OUT.u2]
         if not (np.isfinite(u1) and np.isfinite(u2)):
             st[ST_STATUS] = 1.0
             st[ST_TFAIL] = t
             return
-        v0 = out[OUT_V]
-        v1 = out[OUT_VNEXT]
+        v0 = out[OUT.v]
+        v1 = out[OUT.v_next]
         wr0, wl0 = body_to_wheels(v0, u2, r, b)  # (2)-(3) inverted, at the sample's start
         wr1, wl1 = body_to_wheels(v1, u2, r, b)  # and at its end (v ramps by (13))
         row = rec[k]
@@ -288,16 +279,16 @@ def closed_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th
         row[C_E] = np.hypot(row[C_EX], row[C_EY])
         row[C_U1] = u1
         row[C_U2] = u2
-        row[C_NU1] = out[OUT_NU1]
-        row[C_NU2] = out[OUT_NU2]
+        row[C_NU1] = out[OUT.nu1]
+        row[C_NU2] = out[OUT.nu2]
         for i in range(6):
-            row[C_ZX + i] = out[OUT_ZX + i]
+            row[C_ZX + i] = out[OUT.zx_pos + i]
         row[C_TAU_X] = 0.0
         row[C_TAU_Y] = 0.0
         row[C_XM] = mx
         row[C_YM] = my
         row[C_THM] = mth
-        row[C_SAT] = out[OUT_SAT]
+        row[C_SAT] = out[OUT.saturated]
         measure(qvel, th, pp, row)
         row[C_FLOOR_X] = floor[0]
         row[C_FLOOR_Y] = floor[1]
