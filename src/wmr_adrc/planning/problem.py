@@ -2,8 +2,8 @@
 
 Every class checks itself on construction and raises a one-line
 :class:`~wmr_adrc.errors.ConfigError` naming the key as it is spelt in a scenario file
-(``reference.min_speed: must be > 0, got 0``); the numbers go through the project's one
-number check, :func:`wmr_adrc.validation.number`.
+(``reference.min_speed: must be > 0, got 0``); the numbers go through the project's
+checks, :func:`wmr_adrc.validation.number` and :func:`~wmr_adrc.validation.integer`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.validation import number
+from wmr_adrc.validation import integer, number
 
 __all__ = [
     "COSTS",
@@ -33,13 +33,8 @@ COSTS = ("energy", "acceleration")
 
 
 def _whole(key: str, value, minimum: int) -> int:
-    """An integer-valued number >= ``minimum`` (checked first by :func:`~wmr_adrc.validation.number`)."""
-    x = number(key, value)
-    if x != int(x):
-        raise ConfigError(f"{key}: must be an integer, got {value!r}")
-    if x < minimum:
-        raise ConfigError(f"{key}: must be >= {minimum}, got {value!r}")
-    return int(x)
+    """A whole number >= ``minimum``: :func:`wmr_adrc.validation.integer`, the project's one integer check."""
+    return integer(key, value, minimum=minimum)
 
 
 # ---------------------------------------------------------------------------------------
