@@ -7,13 +7,15 @@ Solves the Section 5 problem (q(0) = [0, 0, 45 deg] -> q(10) = [3.5, 5, -90 deg]
 - python-control ``control.flatsys.point_to_point``: B-spline basis, SLSQP with
   finite-difference gradients, cost ``v^2 + w^2`` summed at the time points, room and
   obstacles as constraints at the time points;
-- ``wmr_adrc.trajectories.optimal.plan``: CasADi/IPOPT with exact derivatives,
+- ``wmr_adrc.planning.plan``: CasADi/IPOPT with exact derivatives,
   collocation plus refinement on a 1 ms grid.
 
 Both get the same boundary poses and the same fixed boundary speeds (python-control
 needs the boundary inputs; its flat flag also fixes the boundary accelerations, from
 ``u = (v, w = 0)`` and ``v' = 0``). Our planner is also timed on the paper problem as
-defined (free boundary speeds), cold (NLP construction included) and warm (cached).
+defined (free boundary speeds), cold (NLP construction included) and warm (cached), and
+in fresh processes that load the compiled NLP from the disk cache; then the infeasible
+room and the tight doors of issues 11 and 12.
 Each result is checked on the same dense 1 ms grid: worst obstacle penetration (into
 the obstacle inflated by the clearance) and worst room violation.
 
@@ -117,11 +119,81 @@ def dense_check(xy: np.ndarray, problem) -> tuple[float, float]:
     return pen, room
 
 
+def fresh_process_times(n: int) -> dict:
+    """Plan time and whole-process wall time [s] of ``n`` fresh processes planning the paper problem.
+
+    The paper structure is compiled into the user cache directory first (as a previous
+    run's helper would have), so each process loads it instead of building the NLP.
+    """
+    import subprocess
+    import sys
+
+    from wmr_adrc import planning
+    from wmr_adrc.planning.nlp import structure
+
+    opts = planning.PlannerOptions()
+    key = structure(planning.paper_problem(), opts, opts.collocation_per_interval + 1)
+    planning.SolverCache(compile="wait").get(key)
+    code = ("from wmr_adrc import planning; r = planning.plan(planning.paper_problem()); "
+            "print(r.report.solve_time, r.report.loaded)")  # fmt: skip
+    plan_t, wall, loaded = [], [], []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+        wall.append(time.perf_counter() - t0)
+        plan_t.append(float(out[0]))
+        loaded.append(out[1] == "True")
+    return {"plan": plan_t, "wall": wall, "loaded": loaded}
+
+
+def door(gap: float, clearance: float = 0.2):
+    """Paper room cut at y = 3 by two benches from the walls to a door of width ``gap`` [m] at x = 2."""
+    from wmr_adrc import planning
+
+    obs = (planning.RectangleObstacle(-1.0, 2.0 - gap / 2, 2.9, 3.1, name="left bench"),
+           planning.RectangleObstacle(2.0 + gap / 2, 5.0, 2.9, 3.1, name="right bench"))  # fmt: skip
+    return planning.paper_problem(obstacles=obs, clearance=clearance, start=(0.5, 0.5, math.radians(45.0)))
+
+
+def hard_cases() -> tuple[list[str], dict]:
+    """Timings of the issues' hard cases: an infeasible room, and tight doors (cold in-process, then warm)."""
+    from wmr_adrc import planning
+    from wmr_adrc.errors import PlanningError
+
+    w = (4.0 - 3 * 0.2) / 2  # two benches leaving three 0.2 m gaps, clearance 0.5 m: infeasible
+    blocked = planning.paper_problem(
+        obstacles=(planning.RectangleObstacle(0.2, 0.2 + w, 2.9, 3.1, name="left bench"),
+                   planning.RectangleObstacle(0.4 + w, 0.4 + 2 * w, 2.9, 3.1, name="right bench")),
+        clearance=0.5, start=(0.5, 0.5, math.radians(45.0)))  # fmt: skip
+    lines, nums = [], {}
+    t0 = time.perf_counter()
+    try:
+        planning.plan(blocked)
+        lines.append("infeasible room: NOT refused")
+    except PlanningError as exc:
+        ms = 1e3 * (time.perf_counter() - t0)
+        nums["infeasible_refusal_ms"] = ms
+        lines.append(f"infeasible room (0.2 m gaps, clearance 0.5 m): refused in {ms:.0f} ms ({exc})")
+    cache = planning.SolverCache(directory=None)
+    for gap in (0.5, 0.42):
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            rep = planning.plan(door(gap), cache=cache).report
+            dt = time.perf_counter() - t0
+            if label == "warm":
+                nums[f"door_{gap}_warm_s"] = dt
+            lines.append(f"door {gap} m (clearance 0.2 m), {label}: {dt:.2f} s, {rep.rounds} solves, "
+                         f"{rep.iterations} IPOPT iterations, {rep.collocation_points} collocation points, "
+                         f"worst penetration {rep.worst_penetration:.1e} m")  # fmt: skip
+    return lines, nums
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15, help="timed runs of our planner (median reported)")
     ap.add_argument("--pc-repeat", type=int, default=3, help="timed runs of python-control")
     ap.add_argument("--points", type=int, default=41, help="python-control time points")
+    ap.add_argument("--fresh", type=int, default=5, help="fresh processes planning the paper problem")
     ap.add_argument("--speeds", type=float, nargs=2, default=(0.5, 0.3), help="fixed boundary speeds [m/s]")
     add_arguments(ap)
     run_and_save("bench_planner", measure, ap.parse_args(argv), UNITS)
@@ -130,36 +202,39 @@ def main(argv=None) -> int:
 
 UNITS = {"ours_ms": "ms", "ours_free_ms": "ms", "ours_cold_s": "s", "ours_free_cold_s": "s",
          "python_control_s": "s", "ratio_python_control": "x", "ours_penetration_m": "m",
-         "python_control_penetration_m": "m"}  # fmt: skip
+         "python_control_penetration_m": "m", "fresh_plan_ms": "ms", "fresh_process_s": "s",
+         "infeasible_refusal_ms": "ms", "door_0.5_warm_s": "s", "door_0.42_warm_s": "s"}  # fmt: skip
 
 
 def measure(args) -> dict:
     """One run of the benchmark; the numbers of the README table."""
-    from wmr_adrc.trajectories import optimal
+    from wmr_adrc import planning
 
     load_before = os.getloadavg()[0]
-    grid = optimal.check_grid(10.0, 1e-3)
-    fixed = optimal.paper_problem(start_speed=args.speeds[0], goal_speed=args.speeds[1])
-    free = optimal.paper_problem()
+    grid = planning.check_grid(10.0, 1e-3)
+    fixed = planning.paper_problem(start_speed=args.speeds[0], goal_speed=args.speeds[1])
+    free = planning.paper_problem()
 
-    # ours: the first call builds the NLP (cold); later calls reuse it (warm)
+    # ours: the first call builds the NLP (cold, no disk cache); later calls reuse it (warm)
     rows = []
     for label, problem in (("fixed speeds", fixed), ("free speeds (paper default)", free)):
-        optimal._SOLVERS.clear()
         t0 = time.perf_counter()
-        res = optimal.plan(problem)
+        res = planning.plan(problem, cache=planning.SolverCache(directory=None))
         cold = time.perf_counter() - t0
         times, cpu = [], []
         for _ in range(args.repeat):
             t0, c0 = time.perf_counter(), time.process_time()
-            res = optimal.plan(problem)
+            res = planning.plan(problem)
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
-        pen, room = dense_check(res.reference(grid), problem)
+        pen, room = dense_check(res(grid), problem)
         rows.append(
             (f"wmr_adrc, {label}", statistics.median(times), min(times), statistics.median(cpu), cold, pen, room,
              res.report)
         )  # fmt: skip
+
+    fresh = fresh_process_times(args.fresh)
+    hard, hard_nums = hard_cases()
 
     pc_times, pc_cpu, pc = [], [], None
     for _ in range(args.pc_repeat):
@@ -188,6 +263,14 @@ def measure(args) -> dict:
     for label, med, mn, cpu_med, cold, pen, room, _rep in rows:
         print(f"{label:44s} {med:9.4f} {mn:8.4f} {cpu_med:8.4f} {cold:8.3f} {pen:14.3e} {room:13.3e}")
     print()
+    if fresh["plan"]:
+        p, w = sorted(fresh["plan"]), sorted(fresh["wall"])
+        print(f"fresh process, paper problem, compiled NLP on disk ({sum(fresh['loaded'])}/{len(p)} loaded): plan time "
+              f"median {1e3 * statistics.median(p):.0f} ms (min {1e3 * p[0]:.0f}, max {1e3 * p[-1]:.0f}); whole "
+              f"process median {statistics.median(w):.2f} s; 150 ms target "
+              f"{'met' if statistics.median(p) <= 0.15 else 'NOT met'}")  # fmt: skip
+    for line in hard:
+        print(line)
     ours = rows[0][1]
     print(f"ratio python-control / wmr_adrc (same problem, fixed speeds, medians): {pc_med / ours:.1f}x")
     print(f"python-control: success={pc_ok}, {args.points} time points, {args.pc_repeat} runs")
@@ -196,7 +279,10 @@ def measure(args) -> dict:
               f"100 ms target {'met' if med <= 0.1 else 'NOT met'} (median {1e3 * med:.0f} ms)")  # fmt: skip
     return {"ours_ms": 1e3 * rows[0][1], "ours_free_ms": 1e3 * rows[1][1], "ours_cold_s": rows[0][4],
             "ours_free_cold_s": rows[1][4], "python_control_s": pc_med, "ratio_python_control": pc_med / ours,
-            "ours_penetration_m": max(rows[0][5], rows[1][5]), "python_control_penetration_m": pc_pen}  # fmt: skip
+            "ours_penetration_m": max(rows[0][5], rows[1][5]), "python_control_penetration_m": pc_pen,
+            "fresh_plan_ms": 1e3 * statistics.median(fresh["plan"]) if fresh["plan"] else float("nan"),
+            "fresh_process_s": statistics.median(fresh["wall"]) if fresh["wall"] else float("nan"),
+            **hard_nums}  # fmt: skip
 
 
 if __name__ == "__main__":
