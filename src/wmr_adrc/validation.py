@@ -67,13 +67,30 @@ def _field_type(cls, name: str):
             return tp
 
 
+def integer(key: str, value, *, minimum: int = 0) -> int:
+    """A whole number >= ``minimum`` (bools refused), else a ConfigError naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ConfigError(f"{key}: must be a whole number, got {value!r}")
+    if value < minimum:
+        raise ConfigError(f"{key}: must be >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def whole_multiple(key: str, value: float, unit: float, unit_name: str) -> int:
+    """``value / unit`` if it is a whole number >= 1 (to 1e-9), else a ConfigError naming ``key``."""
+    ratio = value / unit
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(f"{key}: must be a whole multiple of {unit_name} = {unit:g}, got {value:g}")
+    return int(round(ratio))
+
+
 def _choices(cls, name: str) -> tuple | None:
     """The allowed values of a ``Literal`` field (or tuple of them), if it is one."""
     tp = _field_type(cls, name)
     return typing.get_args(tp) if typing.get_origin(tp) is typing.Literal else None
 
 
-def _message(err: dict, cls) -> str:
+def _message(err: Any, cls) -> str:
     """One pydantic error as the project's phrase (without the key)."""
     kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
     names = [str(p) for p in err["loc"] if not isinstance(p, int)]
@@ -142,6 +159,7 @@ def _toml_name(cls, field_name: str) -> str:
 _T = typing.TypeVar("_T")
 
 
+@typing.dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, Field))
 def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
     """Class decorator: a frozen, self-validating settings dataclass for TOML section ``section``.
 
@@ -164,7 +182,7 @@ def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
 
         pcls.__init__ = __init__  # type: ignore[method-assign]
         pcls.__section__ = section  # type: ignore[attr-defined]
-        return pcls
+        return typing.cast(type[_T], pcls)
 
     return wrap
 
@@ -198,6 +216,8 @@ def table(key: str, value) -> dict:
 
 
 __all__ = [
+    "integer",
+    "whole_multiple",
     "Count",
     "NonNegative",
     "Numbers",

@@ -38,14 +38,14 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from numba import njit
 
-from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.jit import njit
 from wmr_adrc.settings import scenario_to_dict
 from wmr_adrc.simulation import kernel as K
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
 
 METRIC_COLUMNS = (*METRIC_KEYS, *TAU_KEYS)
 STATUSES = ("ok", "diverged", "invalid")
@@ -53,22 +53,54 @@ STATUSES = ("ok", "diverged", "invalid")
 
 # ------------------------------------------------------------------ compiled driver
 @njit(cache=True, nogil=True)
-def run_many(SP, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI, OGNU,
-             OGY, OTAU, obs_id, M):  # fmt: skip
-    """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[M_SIZE]).
+def run_many(
+    SP,
+    SI,
+    CP,
+    CS,
+    REF,
+    ref_id,
+    SIGX,
+    SIGY,
+    DTAB,
+    dtab_id,
+    NOISE,
+    noise_id,
+    noise_rows,
+    OP,
+    OQ,
+    OPHI,
+    OGNU,
+    OGY,
+    OTAU,
+    obs_id,
+    M,
+):
+    """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[len(kernel.M)]).
 
-    Per run i: ``SP[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
+    Per run i: ``SP[i]``, ``SI[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
     ``SIGY[i]``; the shared arrays by index: reference ``REF[ref_id[i]]``, disturbance
     table ``DTAB[dtab_id[i]]``, sensor noise ``NOISE[noise_id[i], :noise_rows[i]]``
     (0 rows: noise-free), observer ``O*[obs_id[i]]``. Each run is one call of
     :func:`~wmr_adrc.simulation.kernel.run_closed_loop`, metrics only.
     """
-    rec = np.zeros((0, K.REC_SIZE))
+    rec = np.zeros((0, len(K.REC)))
     for i in range(SP.shape[0]):
         o = obs_id[i]
-        K.run_closed_loop(SP[i], CP[i], CS[i].copy(), REF[ref_id[i]], SIGX[i], SIGY[i], DTAB[dtab_id[i]],
-                          NOISE[noise_id[i], : noise_rows[i]], OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o],
-                          rec, M[i])  # fmt: skip
+        K.run_closed_loop(
+            SP[i],
+            SI[i],
+            CP[i],
+            CS[i].copy(),
+            REF[ref_id[i]],
+            SIGX[i],
+            SIGY[i],
+            DTAB[dtab_id[i]],
+            NOISE[noise_id[i], : noise_rows[i]],
+            (OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o]),
+            rec,
+            M[i],
+        )
 
 
 def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
@@ -76,13 +108,13 @@ def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
     shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
     out = np.full((len(arrays), *shape), fill)
     for i, a in enumerate(arrays):
-        out[(i, *(slice(0, n) for n in a.shape))] = a
+        out[(i, *[slice(0, n) for n in a.shape])] = a  # type: ignore[index]
     return out
 
 
 def _run_packed(runs: list) -> np.ndarray:
     """``runs`` = list of (Variant, controller index): run them all, return M (n, M_SIZE)."""
-    M = np.zeros((len(runs), K.M_SIZE))
+    M = np.zeros((len(runs), len(K.M)))
     orders = sorted({var.obs.order for var, _ in runs})
     for n in orders:  # one compiled batch per observer order (the arrays stack by shape)
         idx = [i for i, (var, _) in enumerate(runs) if var.obs.order == n]
@@ -91,7 +123,10 @@ def _run_packed(runs: list) -> np.ndarray:
 
 
 def _run_same_order(runs: list) -> np.ndarray:
-    refs, dtabs, obss, noises = {}, {}, {}, {}
+    refs: dict = {}
+    dtabs: dict = {}
+    obss: dict = {}
+    noises: dict = {}
     for var, _ in runs:
         refs.setdefault(var.ref_key, var.ref)
         dtabs.setdefault(var.dtab_key, var.dtab)
@@ -104,6 +139,7 @@ def _run_same_order(runs: list) -> np.ndarray:
     ni = {k: i for i, k in enumerate(nk)}
     n = len(runs)
     SP = np.ascontiguousarray([v.sp for v, _ in runs])
+    SI = np.ascontiguousarray([v.si for v, _ in runs], dtype=np.int64)
     CP = np.ascontiguousarray([v.cps[c] for v, c in runs])
     CS = _stack([v.cs for v, _ in runs])
     SIGX = _stack([v.sigx for v, _ in runs])
@@ -111,28 +147,62 @@ def _run_same_order(runs: list) -> np.ndarray:
     REF = _stack([refs[k] for k in rk])
     DTAB = _stack([dtabs[k] if dtabs[k].shape[0] else np.zeros((1, *dtabs[k].shape[1:])) for k in dk])
     obs = [obss[k] for k in ok]
-    OP, OQ, OPHI, OGNU, OGY, OTAU = (np.ascontiguousarray([getattr(o, f) for o in obs])
-                                     for f in ("P", "q", "Phi", "g_nu", "g_y", "tau_out"))  # fmt: skip
+    OP, OQ, OPHI, OGNU, OGY, OTAU = (
+        np.ascontiguousarray([getattr(o, f) for o in obs]) for f in ("P", "q", "Phi", "g_nu", "g_y", "tau_out")
+    )
     ref_id = np.array([ri[v.ref_key] for v, _ in runs], dtype=np.int64)
     dtab_id = np.array([di[v.dtab_key] for v, _ in runs], dtype=np.int64)
     obs_id = np.array([oi[v.obs_key] for v, _ in runs], dtype=np.int64)
     NOISE = _stack([noises[k] if noises[k].shape[0] else np.zeros((1, 3)) for k in nk])
     noise_id = np.array([ni[v.noise_key] for v, _ in runs], dtype=np.int64)
     noise_rows = np.array([v.noise.shape[0] for v, _ in runs], dtype=np.int64)
-    M = np.zeros((n, K.M_SIZE))
-    run_many(SP, CP, CS, REF, ref_id, SIGX, SIGY, DTAB, dtab_id, NOISE, noise_id, noise_rows, OP, OQ, OPHI, OGNU, OGY,
-             OTAU, obs_id, M)  # fmt: skip
+    M = np.zeros((n, len(K.M)))
+    run_many(
+        SP,
+        SI,
+        CP,
+        CS,
+        REF,
+        ref_id,
+        SIGX,
+        SIGY,
+        DTAB,
+        dtab_id,
+        NOISE,
+        noise_id,
+        noise_rows,
+        OP,
+        OQ,
+        OPHI,
+        OGNU,
+        OGY,
+        OTAU,
+        obs_id,
+        M,
+    )
     return M
 
 
 def _record_run(var, c: int, decimate: int) -> dict:
     """Re-run one run with the record array (same kernel) and keep every ``decimate``-th sample."""
-    N = int(var.sp[K.SP_NSAMPLES])
-    rec = np.zeros((N, K.REC_SIZE))
-    m = np.zeros(K.M_SIZE)
-    K.run_closed_loop(var.sp, var.cps[c], var.cs.copy(), var.ref, var.sigx, var.sigy, var.dtab, var.noise,
-                      *var.obs.as_tuple(), rec, m)  # fmt: skip
-    n = int(m[K.M_NDONE])
+    N = int(var.si[K.SI.n_samples])
+    rec = np.zeros((N, len(K.REC)))
+    m = np.zeros(len(K.M))
+    K.run_closed_loop(
+        var.sp,
+        var.si,
+        var.cps[c],
+        var.cs.copy(),
+        var.ref,
+        var.sigx,
+        var.sigy,
+        var.dtab,
+        var.noise,
+        var.obs.as_tuple(),
+        rec,
+        m,
+    )
+    n = int(m[K.M.ndone])
     return {col: rec[:n:decimate, i].copy() for i, col in enumerate(K.REC_COLUMNS)}
 
 
@@ -223,14 +293,15 @@ def run_variants(scenario, overrides: list[dict], controllers=None, *, workers: 
     ``"invalid"`` and ``error`` for a refused variant).
     """
     ctrls = tuple(scenario.controllers if controllers is None else controllers)
-    base = scenario_to_dict(scenario)
+    # a reference built in code without a TOML form is passed on as the object itself
+    base = scenario_to_dict(scenario, reference=bool(scenario.reference.to_config()))
     workers = _workers(workers)
     parts = np.array_split(np.arange(len(overrides)), max(1, min(workers, len(overrides))))
     local = threading.local()
 
     def job(idx):
         if not hasattr(local, "b"):
-            local.b = VariantBuilder(base, scenario.base_dir, ctrls)
+            local.b = VariantBuilder(base, scenario.base_dir, ctrls, scenario=scenario)
         built = [local.b.build(overrides[i]) for i in idx]
         runs = [(var, c) for var in built if not isinstance(var, str) for c in range(len(ctrls))]
         return built, _run_packed(runs)
@@ -284,20 +355,30 @@ def _prepare(study: Study, out: Path, resume: bool) -> set[int]:
         except (OSError, ValueError):
             old = {}
         if not resume:
-            raise ConfigError(f"--out: {out} already holds a study ({old.get('name', '?')}); "
-                              f"use --resume to complete it or choose another directory")  # fmt: skip
+            raise ConfigError(
+                f"--out: {out} already holds a study ({old.get('name', '?')}); "
+                f"use --resume to complete it or choose another directory"
+            )
         if old.get("fingerprint") != fp:
-            raise ConfigError(f"--resume: {out} holds a different study ({old.get('name', '?')}, "
-                              f"fingerprint {old.get('fingerprint')}, this one {fp})")  # fmt: skip
+            raise ConfigError(
+                f"--resume: {out} holds a different study ({old.get('name', '?')}, "
+                f"fingerprint {old.get('fingerprint')}, this one {fp})"
+            )
         for f in (out / "runs").glob("chunk-*.parquet"):
             done.add(int(f.stem.split("-")[1]))
     elif any((out / "runs").glob("chunk-*.parquet")):
         raise ConfigError(f"--out: {out}/runs holds results without a study.json; choose another directory")
     for tmp in list((out / "runs").glob(".*.tmp")) + list((out / "series").glob(".*.tmp")):
         tmp.unlink()
-    info = {"name": study.name, "fingerprint": fp, "n_variants": study.n_variants, "n_runs": study.n_runs,
-            "n_chunks": study.n_chunks, "variants_per_chunk": study.variants_per_chunk,
-            "study": study.to_dict()}  # fmt: skip
+    info = {
+        "name": study.name,
+        "fingerprint": fp,
+        "n_variants": study.n_variants,
+        "n_runs": study.n_runs,
+        "n_chunks": study.n_chunks,
+        "variants_per_chunk": study.variants_per_chunk,
+        "study": study.to_dict(),
+    }
     tmp = manifest.with_name(".study.json.tmp")
     tmp.write_text(json.dumps(info, indent=1, default=repr) + "\n")
     os.replace(tmp, manifest)
@@ -375,7 +456,14 @@ def _dask_connect(scheduler: str | None, workers: int):
             return Client(scheduler, timeout="10s"), None
         except OSError as exc:
             raise ConfigError(f"--scheduler: cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    # no dashboard, and its HTTP server (started anyway, dask/distributed#7207) on a free port, not 8787
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+    )
     return Client(cluster), cluster
 
 
@@ -405,9 +493,17 @@ class StudyResult:
     ran_runs: int
 
 
-def run_study(study: Study, out: str | Path, *, engine: str = "local", workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False, progress: bool | None = None,
-              figures: bool = True) -> StudyResult:  # fmt: skip
+def run_study(
+    study: Study,
+    out: str | Path,
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool | None = None,
+    figures: bool = True,
+) -> StudyResult:
     """Run (or complete, with ``resume``) a study into the directory ``out``.
 
     Parameters
@@ -445,9 +541,16 @@ def run_study(study: Study, out: str | Path, *, engine: str = "local", workers: 
 
     from tqdm import tqdm
 
-    bar = tqdm(total=study.n_runs, initial=sum(runs_in(c) for c in done), unit="run", delay=2.0,
-               disable=(None if progress is None else not progress), file=sys.stderr, dynamic_ncols=True,
-               desc=study.name)  # fmt: skip
+    bar = tqdm(
+        total=study.n_runs,
+        initial=sum(runs_in(c) for c in done),
+        unit="run",
+        delay=2.0,
+        disable=(None if progress is None else not progress),
+        file=sys.stderr,
+        dynamic_ncols=True,
+        desc=study.name,
+    )
     t0 = time.perf_counter()
     ran = 0
     chunks = _local_chunks(study, todo, workers) if conn is None else _dask_chunks(study, todo, *conn)
@@ -484,8 +587,10 @@ def summary_table(table: pa.Table, study: Study | None = None, metric: str | Non
     status = np.asarray(table.column("status").to_pylist(), dtype=object)
     vals = table.column(metric).to_numpy(zero_copy_only=False).astype(float)
     names = list(study.controllers) if study else sorted(set(ctrl))
-    head = (f"{'controller':<10} {'runs':>7} {'ok':>7} {'diverged':>9} {'invalid':>8} {'success':>8}"
-            f" {metric + ' median':>18} {'p90':>10} {'max':>10}")  # fmt: skip
+    head = (
+        f"{'controller':<10} {'runs':>7} {'ok':>7} {'diverged':>9} {'invalid':>8} {'success':>8}"
+        f" {metric + ' median':>18} {'p90':>10} {'max':>10}"
+    )
     lines = [head, "-" * len(head)]
     for c in names:
         sel = ctrl == c
@@ -493,11 +598,16 @@ def summary_table(table: pa.Table, study: Study | None = None, metric: str | Non
         counts = {s: int(np.sum(sel & (status == s))) for s in STATUSES}
         ok = vals[sel & (status == "ok")]
         ok = ok[np.isfinite(ok)]
-        stats = [f"{np.median(ok):>18.4f}", f"{np.quantile(ok, 0.9):>10.4f}", f"{ok.max():>10.4f}"] if ok.size else [
-            f"{'-':>18}", f"{'-':>10}", f"{'-':>10}"]  # fmt: skip
+        stats = (
+            [f"{np.median(ok):>18.4f}", f"{np.quantile(ok, 0.9):>10.4f}", f"{ok.max():>10.4f}"]
+            if ok.size
+            else [f"{'-':>18}", f"{'-':>10}", f"{'-':>10}"]
+        )
         rate = 100.0 * counts["ok"] / n if n else math.nan
-        lines.append(f"{c:<10} {n:>7} {counts['ok']:>7} {counts['diverged']:>9} {counts['invalid']:>8} "
-                     f"{rate:>7.1f}%" + " " + " ".join(stats))  # fmt: skip
+        lines.append(
+            f"{c:<10} {n:>7} {counts['ok']:>7} {counts['diverged']:>9} {counts['invalid']:>8} "
+            f"{rate:>7.1f}%" + " " + " ".join(stats)
+        )
     return "\n".join(lines)
 
 

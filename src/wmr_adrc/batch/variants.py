@@ -102,6 +102,7 @@ class Variant:
     """The kernel arrays of one variant (all controllers share everything but ``cp``)."""
 
     sp: np.ndarray
+    si: np.ndarray
     cs: np.ndarray
     cps: list
     ref_key: object
@@ -120,11 +121,11 @@ class Variant:
 class VariantBuilder:
     """Builds :class:`Variant` s of one base scenario dict; not thread-safe (one per thread)."""
 
-    def __init__(self, base: dict, base_dir: Path | str, controllers):
+    def __init__(self, base: dict, base_dir: Path | str, controllers, *, scenario=None):
         self.base = base
         self.base_dir = Path(base_dir)
         self.controllers = tuple(controllers)
-        self.base_scenario = base_scenario(base, self.base_dir)
+        self.base_scenario = base_scenario(base, self.base_dir, scenario)
         self._base_ref = _StartMemo(self.base_scenario.reference)
         self._refs = _LRU(8)
         self._obs = _LRU(4096)
@@ -142,7 +143,8 @@ class VariantBuilder:
             else:
                 scn = scenario_from_dict(d, self.base_dir, reference=self._base_ref)
             ic = initial_condition(scn)
-            check_start_speed(scn, ic.v)
+            cps = [controller_params(scn, c) for c in self.controllers]
+            check_start_speed(scn, ic.v, cp=cps[0] if cps else None)
         except WmrAdrcError as exc:
             return str(exc).splitlines()[0]
         if own_ref:
@@ -160,17 +162,22 @@ class VariantBuilder:
         dtab_key = (
             tuple(f for s in scn.disturbance_x.sinusoids for f in s[1:]),
             tuple(f for s in scn.disturbance_y.sinusoids for f in s[1:]),
-            scn.n_samples, scn.substeps, scn.dt, scn.sample_time,
-        )  # fmt: skip
+            scn.n_samples,
+            scn.substeps,
+            scn.dt,
+            scn.sample_time,
+        )
         dtab = self._dtabs.get_or(dtab_key, lambda: disturbance_table_of(scn, sigx, sigy))
         sn = scn.sensor
         noisy = sn.noise_xy != 0.0 or sn.noise_theta_deg != 0.0
         noise_key = (sn.noise_xy, sn.noise_theta_deg, sn.seed, scn.n_samples) if noisy else 0
         noise = self._noise.get_or(noise_key, lambda: sensor_noise(scn))
+        sp, si = sim_params(scn, ic)
         return Variant(
-            sp=sim_params(scn, ic),
+            sp=sp,
+            si=si,
             cs=controller_state(ic, obs),
-            cps=[controller_params(scn, c) for c in self.controllers],
+            cps=cps,
             ref_key=ref_key,
             ref=ref,
             sigx=sigx,

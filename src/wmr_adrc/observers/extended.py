@@ -44,7 +44,13 @@ import numpy as np
 from scipy.linalg import expm
 
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.observers.eso import DiscreteObserver, _check_bandwidth, design_eso
+from wmr_adrc.observers.eso import DiscreteObserver, ackermann_gain, design_eso
+from wmr_adrc.validation import number
+
+_UNOBSERVABLE = (
+    "observer.frequency: the disturbance model is not observable at this sample time "
+    "(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?"
+)
 
 #: ``[observer] kind`` values.
 OBSERVER_KINDS = ("leso", "gpi", "resonant")
@@ -105,26 +111,9 @@ def _scaled_zoh(degree: int, frequencies, T: float):
     return E[:n, :n], E[:n, n], Ds
 
 
-def _ackermann(Ad: np.ndarray, H: np.ndarray, beta: float) -> np.ndarray:
-    """Gain L with ``eig(Ad - L H) = {beta}`` (n-fold), H the (scaled) output row."""
-    n = Ad.shape[0]
-    O = np.array([H @ np.linalg.matrix_power(Ad, i) for i in range(n)])
-    cond = np.linalg.cond(O)
-    if not np.isfinite(cond) or cond > 1e12:
-        raise ConfigError(
-            f"observer.frequency: the disturbance model is not observable at this sample time "
-            f"(condition number {cond:.3g}); a resonant frequency w with w * sample_time near a multiple of pi?"
-        )
-    # p(Ad) = (Ad - beta I)^n as a product: the expanded sum of powers of Ad ~ I + O(T)
-    # would cancel most of its digits when beta is close to 1
-    pA = np.linalg.matrix_power(Ad - beta * np.eye(n), n)
-    en = np.zeros(n)
-    en[-1] = 1.0
-    return pA @ np.linalg.solve(O, en)
-
-
-def design_internal_model(bandwidth: float, sample_time: float, form: str = "current", degree: int = 0,
-                          frequencies=()) -> DiscreteObserver:  # fmt: skip
+def design_internal_model(
+    bandwidth: float, sample_time: float, form: str = "current", degree: int = 0, frequencies=()
+) -> DiscreteObserver:
     """Sampled internal-model ESO: exact ZOH of the model, all poles at exp(-w_o T).
 
     Parameters
@@ -146,7 +135,7 @@ def design_internal_model(bandwidth: float, sample_time: float, form: str = "cur
     DiscreteObserver
         With ``n = degree + 3 + 2 len(frequencies)`` states.
     """
-    _check_bandwidth(bandwidth)
+    number("gains.observer_bandwidth", bandwidth, positive=True)
     if not (np.isfinite(sample_time) and sample_time > 0):
         raise ConfigError(f"sample_time: must be > 0, got {sample_time!r}")
     if form not in ("current", "predictive"):
@@ -157,7 +146,7 @@ def design_internal_model(bandwidth: float, sample_time: float, form: str = "cur
     e0 = np.zeros(n)
     e0[0] = 1.0
     current = form == "current"
-    Ls = _ackermann(Ads, e0 @ Ads if current else e0, math.exp(-bandwidth * T))
+    Ls = ackermann_gain(Ads, e0 @ Ads if current else e0, np.full(n, math.exp(-bandwidth * T)), _UNOBSERVABLE)
     # back to unscaled coordinates z = D^-1 z~
     Ad = Ads * Ds[None, :] / Ds[:, None]
     Bd = Bds / Ds
@@ -167,12 +156,20 @@ def design_internal_model(bandwidth: float, sample_time: float, form: str = "cur
     if current:
         P = I - np.outer(L, C)
         return DiscreteObserver(P, L.copy(), Ad @ P, Bd, Ad @ L, tau_out, form, float(bandwidth), T, L)
-    return DiscreteObserver(I.copy(), np.zeros(n), Ad - np.outer(L, C), Bd, L.copy(), tau_out, form,
-                            float(bandwidth), T, L)  # fmt: skip
+    return DiscreteObserver(
+        I.copy(), np.zeros(n), Ad - np.outer(L, C), Bd, L.copy(), tau_out, form, float(bandwidth), T, L
+    )
 
 
-def design_observer(kind: str, bandwidth: float, sample_time: float, form: str = "current", degree: int = 0,
-                    frequencies=(), half_gain: bool = False) -> DiscreteObserver:  # fmt: skip
+def design_observer(
+    kind: str,
+    bandwidth: float,
+    sample_time: float,
+    form: str = "current",
+    degree: int = 0,
+    frequencies=(),
+    half_gain: bool = False,
+) -> DiscreteObserver:
     """The observer of ``[observer] kind``: the paper's LESO, a GPI observer or a resonant ESO.
 
     ``leso`` is the paper's ESO of :func:`~wmr_adrc.observers.eso.design_eso` (unchanged);
@@ -226,8 +223,15 @@ def observer_for(spec, bandwidth: float, sample_time: float) -> DiscreteObserver
     Memoised (a design takes milliseconds, a study loads 1e5 variants): the returned
     object's arrays are read-only.
     """
-    return _designed(spec.kind, float(bandwidth), float(sample_time), spec.form, spec.degree,
-                     tuple(spec.frequency), bool(spec.half_gain))  # fmt: skip
+    return _designed(
+        spec.kind,
+        float(bandwidth),
+        float(sample_time),
+        spec.form,
+        spec.degree,
+        tuple(spec.frequency),
+        bool(spec.half_gain),
+    )
 
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""Figures of a parameter study (matplotlib, Agg). They read the results table; they never simulate.
+"""Figures of a parameter study (matplotlib, without pyplot). They read the results table; they never simulate.
 
 - :func:`plot_heatmaps`: per controller, a chosen metric over two varied parameters
   (median over the runs of each cell; cells where runs failed are marked with their
@@ -11,13 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from wmr_adrc.plotting.figures import COLORS, LABELS  # noqa: E402
+from wmr_adrc.plotting.canvas import subplots
+from wmr_adrc.plotting.figures import COLORS, LABELS
 
 #: a parameter with more distinct values than this is binned (random sampling)
 MAX_LEVELS = 25
@@ -26,6 +23,34 @@ BINS = 12
 
 def _col(table, name):
     return np.asarray(table.column(name).to_numpy(zero_copy_only=False))
+
+
+def _labels(values) -> list[str]:
+    """Shortest ``%g`` labels (3 to 12 significant digits) that tell the values apart."""
+    for digits in range(3, 13):
+        out = [f"{v:.{digits}g}" for v in values]
+        if len(set(out)) == len(out):
+            return out
+    return out
+
+
+def _ticks(axis, centres: np.ndarray, binned: bool, extent) -> None:
+    """Ticks at the cell centres (at most as many as fit: no overlapping labels, no offset text).
+
+    A grid parameter gets its own values as ticks (thinned evenly when there are many);
+    a binned (random) one gets a few round positions inside its range.
+    """
+    pos = np.asarray(centres, dtype=float)
+    if binned:
+        from matplotlib.ticker import MaxNLocator
+
+        pos = np.array([t for t in MaxNLocator(5).tick_values(*extent) if extent[0] <= t <= extent[1]])
+    labels = _labels(pos)
+    room = max(2, min(8, 44 // max(len(s) for s in labels)))  # about 44 characters across an axis
+    step = int(np.ceil(pos.size / room))
+    keep = np.arange(0, pos.size, step)
+    axis.set_ticks(pos[keep], [labels[i] for i in keep])
+    axis.set_ticks([], minor=True)
 
 
 def _levels(x: np.ndarray):
@@ -40,6 +65,8 @@ def _levels(x: np.ndarray):
 
 def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", controllers=None):
     """Per controller: median ``metric`` over the (xparam, yparam) cells. Returns the Figure."""
+    from matplotlib.patches import Rectangle
+
     ctrl = _col(table, "controller").astype(object)
     names = list(controllers) if controllers else list(dict.fromkeys(ctrl))
     x = _col(table, xparam).astype(float)
@@ -64,27 +91,55 @@ def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", c
         grids.append((med, rate))
     finite = np.concatenate([g[0][np.isfinite(g[0])] for g in grids] + [np.zeros(0)])
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names) + 1.0, 3.8), layout="constrained",
-                             squeeze=False)  # fmt: skip
+    fig, axes = subplots(1, len(names), (4.2 * len(names) + 1.0, 3.8), squeeze=False)
     im = None
     for ax, c, (med, rate) in zip(axes[0], names, grids):
         ext = _extent(xc), _extent(yc)
-        ax.add_patch(plt.Rectangle((ext[0][0], ext[1][0]), ext[0][1] - ext[0][0], ext[1][1] - ext[1][0],
-                                   hatch="xx", fill=False, ec="0.6", lw=0, zorder=0))  # fmt: skip
-        im = ax.imshow(med, origin="lower", aspect="auto", extent=(*ext[0], *ext[1]), vmin=vmin, vmax=vmax,
-                       cmap="viridis", interpolation="nearest", zorder=1)  # fmt: skip
+        ax.add_patch(
+            Rectangle(
+                (ext[0][0], ext[1][0]),
+                ext[0][1] - ext[0][0],
+                ext[1][1] - ext[1][0],
+                hatch="xx",
+                fill=False,
+                ec="0.6",
+                lw=0,
+                zorder=0,
+            )
+        )
+        im = ax.imshow(
+            med,
+            origin="lower",
+            aspect="auto",
+            extent=(*ext[0], *ext[1]),
+            vmin=vmin,
+            vmax=vmax,
+            cmap="viridis",
+            interpolation="nearest",
+            zorder=1,
+        )
         for j in range(yc.size):
             for i in range(xc.size):
                 if np.isfinite(rate[j, i]) and rate[j, i] < 1.0:
-                    ax.text(xc[i], yc[j], f"{100 * rate[j, i]:.0f}%", ha="center", va="center", fontsize=7,
-                            color="w" if np.isfinite(med[j, i]) else "k")  # fmt: skip
+                    ax.text(
+                        xc[i],
+                        yc[j],
+                        f"{100 * rate[j, i]:.0f}%",
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color="w" if np.isfinite(med[j, i]) else "k",
+                    )
+        _ticks(ax.xaxis, xc, np.unique(x).size > MAX_LEVELS, ext[0])
+        _ticks(ax.yaxis, yc, np.unique(y).size > MAX_LEVELS, ext[1])
         ax.set_title(LABELS.get(c, c))
         ax.set_xlabel(xparam)
         ax.set_ylabel(yparam)
     if im is not None:
         fig.colorbar(im, ax=axes[0].tolist(), label=f"median {metric}")
-    fig.suptitle(f"{metric} over {xparam} x {yparam}  (% in a cell: success rate; hatched: all runs failed)",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        f"{metric} over {xparam} x {yparam}  (% in a cell: success rate; hatched: all runs failed)", fontsize=10
+    )
     return fig
 
 
@@ -101,7 +156,7 @@ def plot_distribution(table, metric: str = "rmse_after", controllers=None):
     names = list(controllers) if controllers else list(dict.fromkeys(ctrl))
     val = _col(table, metric).astype(float)
     ok = (_col(table, "status").astype(object) == "ok") & np.isfinite(val)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained", width_ratios=[2, 1])
+    fig, (a1, a2) = subplots(1, 2, (10, 4), width_ratios=[2, 1])
     data = [val[(ctrl == c) & ok] for c in names]
     pos = [i for i, d in enumerate(data) if d.size]
     if pos:
@@ -133,11 +188,9 @@ def save_sweep_figures(table, study, out_dir) -> list[Path]:
         fig = plot_heatmaps(table, study.heatmap[0], study.heatmap[1], study.metric, study.controllers)
         paths.append(out / "heatmap.png")
         fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
     fig = plot_distribution(table, "rmse_after", study.controllers)
     paths.append(out / "distribution.png")
     fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
     return paths
 
 

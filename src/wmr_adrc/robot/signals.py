@@ -4,7 +4,9 @@ A signal is ``offset + slope * t + sum_k amplitude_k * sin(frequency_k * t + pha
 The wind (60) is ``Signal(offset=1.5, sinusoids=[(2.5, 4.0, 0.0)])``.
 
 Compiled code sees a signal as a packed float64 array
-``[offset, slope, n, a_1, f_1, p_1, ..., a_n, f_n, p_n]``.
+``[offset, slope, n, a_1, f_1, p_1, ..., a_n, f_n, p_n]``: the header :data:`SIG`, then n
+sinusoids of layout :data:`SIN` (sinusoid k's field f at ``len(SIG) + len(SIN) k + f``;
+the count n is an integer, exact in the float vector).
 """
 
 from __future__ import annotations
@@ -12,30 +14,119 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.jit import layout, njit
+
+#: Header of a packed signal, then ``count`` sinusoids of layout SIN.
+SIG = layout("SIG", "offset slope count")
+SIN = layout("SIN", "amplitude frequency phase")
+
+
+@njit(cache=True, inline="always")
+def sinusoid(sig, k):
+    """``(amplitude, frequency, phase)`` of sinusoid k of a packed signal."""
+    j = len(SIG) + len(SIN) * k
+    return sig[j + SIN.amplitude], sig[j + SIN.frequency], sig[j + SIN.phase]
 
 
 @njit(cache=True, inline="always")
 def signal_value(sig, t):
     """Value of a packed signal at time t."""
-    out = sig[0] + sig[1] * t
-    n = int(sig[2])
-    for k in range(n):
-        j = 3 + 3 * k
-        out += sig[j] * np.sin(sig[j + 1] * t + sig[j + 2])
+    out = sig[SIG.offset] + sig[SIG.slope] * t
+    for k in range(int(sig[SIG.count])):
+        a, f, p = sinusoid(sig, k)
+        out += a * np.sin(f * t + p)
     return out
 
 
 @njit(cache=True, inline="always")
 def signal_rate(sig, t):
     """Time derivative of a packed signal at time t."""
-    out = sig[1]
-    n = int(sig[2])
-    for k in range(n):
-        j = 3 + 3 * k
-        out += sig[j] * sig[j + 1] * np.cos(sig[j + 1] * t + sig[j + 2])
+    out = sig[SIG.slope]
+    for k in range(int(sig[SIG.count])):
+        a, f, p = sinusoid(sig, k)
+        out += a * f * np.cos(f * t + p)
+    return out
+
+
+# ---- disturbance table (the signals as the compiled kernel reads them)
+# The disturbances are functions of time only, evaluated at the same times in every
+# run: sample starts t_k = k T and the RK4 stage times t_k + j dt + {dt/2, dt}. Their
+# sines (and the cosines at t_k, for the rates) are tabulated once per distinct set of
+# (frequency, phase), shape (rows, N, dt_width(n_sub)), rows = the x sinusoids then the
+# y sinusoids, and shared by every run that differs only in amplitudes, offsets, slopes,
+# slip, gains, initial state... The table holds exactly the values signal_value /
+# signal_rate compute (same expressions, same times), so the results are bit for bit
+# those of evaluating the signals in the loop, without the sin() calls there.
+#: Disturbance table columns: ``DT`` at the sample start t_k, then per plant substep j the
+#: sines at the RK4 stage times: ``dt_stage(j)`` at t_k + j dt + dt/2, ``dt_stage(j) + 1``
+#: at t_k + j dt + dt.
+DT = layout(
+    "DT",
+    """
+    sin0    # sin(f t_k + p)
+    cos0    # cos(f t_k + p)
+""",
+)
+
+
+@njit(cache=True, inline="always")
+def dt_stage(j):
+    """Column of substep j's mid-step sine (its end-of-step sine is the next column)."""
+    return len(DT) + 2 * j
+
+
+def dt_width(n_sub: int) -> int:
+    """Columns of the disturbance table for ``n_sub`` plant steps per controller sample."""
+    return dt_stage(int(n_sub))
+
+
+@njit(cache=True, nogil=True)
+def fill_disturbance_table(sigx, sigy, N, n_sub, dt, T, tab):
+    """Fill ``tab`` (float64[nx + ny, >= N, >= dt_width(n_sub)]) for the packed signals."""
+    nx = int(sigx[SIG.count])
+    ny = int(sigy[SIG.count])
+    hh = 0.5 * dt
+    for r in range(nx + ny):
+        if r < nx:
+            _, f, p = sinusoid(sigx, r)
+        else:
+            _, f, p = sinusoid(sigy, r - nx)
+        for k in range(N):
+            t = k * T
+            tab[r, k, DT.sin0] = np.sin(f * t + p)
+            tab[r, k, DT.cos0] = np.cos(f * t + p)
+            for j in range(n_sub):
+                tj = t + j * dt
+                tab[r, k, dt_stage(j)] = np.sin(f * (tj + hh) + p)
+                tab[r, k, dt_stage(j) + 1] = np.sin(f * (tj + dt) + p)
+
+
+def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np.ndarray:
+    """The disturbance table of one run (see :func:`fill_disturbance_table`)."""
+    tab = np.empty((int(sigx[SIG.count]) + int(sigy[SIG.count]), int(N), dt_width(n_sub)))
+    fill_disturbance_table(sigx, sigy, int(N), int(n_sub), float(dt), float(T), tab)
+    return tab
+
+
+@njit(cache=True, inline="always")
+def table_value(sig, tab, row0, k, col, t):
+    """signal_value(sig, t) with the sines read from ``tab[row0 + i, k, col]``."""
+    out = sig[SIG.offset] + sig[SIG.slope] * t
+    for i in range(int(sig[SIG.count])):
+        a, _, _ = sinusoid(sig, i)
+        out += a * tab[row0 + i, k, col]
+    return out
+
+
+@njit(cache=True, inline="always")
+def table_rate(sig, tab, row0, k):
+    """signal_rate(sig, t_k) with the cosines read from the table."""
+    out = sig[SIG.slope]
+    for i in range(int(sig[SIG.count])):
+        a, f, _ = sinusoid(sig, i)
+        out += a * f * tab[row0 + i, k, DT.cos0]
     return out
 
 
@@ -66,10 +157,14 @@ class Signal:
 
     def pack(self) -> np.ndarray:
         """Packed float64 array for the compiled kernels."""
-        out = [float(self.offset), float(self.slope), float(len(self.sinusoids))]
-        for s in self.sinusoids:
-            out.extend(s)
-        return np.asarray(out, dtype=np.float64)
+        out = np.zeros(len(SIG) + len(SIN) * len(self.sinusoids))
+        out[SIG.offset] = self.offset
+        out[SIG.slope] = self.slope
+        out[SIG.count] = len(self.sinusoids)
+        for k, (a, f, p) in enumerate(self.sinusoids):
+            j = len(SIG) + len(SIN) * k
+            out[j + SIN.amplitude], out[j + SIN.frequency], out[j + SIN.phase] = a, f, p
+        return out
 
     def __call__(self, t):
         """Value at times t (scalar or array)."""

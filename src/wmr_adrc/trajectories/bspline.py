@@ -1,6 +1,6 @@
 """B-spline references: flat outputs ``x_d(t), y_d(t)`` as clamped B-splines.
 
-The planner (:mod:`wmr_adrc.trajectories.optimal`) returns a :class:`SplineReference`;
+The planner (:func:`wmr_adrc.planning.plan`) returns a :class:`BSplineReference`;
 a scenario can also load one from the JSON file the planner wrote, so a run does not
 re-plan. Evaluation is exact and vectorised (``scipy.interpolate.BSpline``, derivatives
 up to order 3 as exact B-splines of lower degree).
@@ -26,7 +26,7 @@ from scipy.interpolate import BSpline
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
 
-#: Version of the JSON layout written by :meth:`SplineReference.save`.
+#: Version of the JSON layout written by :meth:`BSplineReference.save`.
 FORMAT_VERSION = 1
 
 
@@ -70,12 +70,22 @@ class BSplineReference(Reference):
         [s]; defaults to ``knots[-1] - knots[0]``. The reference is defined on
         ``[0, duration]`` and extrapolates its end polynomials outside it.
 
+    Attributes
+    ----------
+    report : PlanReport or None
+        The planner's verification report when :func:`wmr_adrc.planning.plan` made it.
+    problem : PlanningProblem or None
+        The problem it was planned for (room, obstacles), for figures; None otherwise.
+
     Examples
     --------
     >>> ref = BSplineReference(clamped_knots(1.0, 1, 3), [[0, 1, 2, 3], [0, 0, 0, 0]], 3)
     >>> float(ref.derivatives(0.5, 1)[1, 0, 0])  # x' = 3 m/s everywhere
     3.0
     """
+
+    report = None
+    problem = None
 
     def __init__(self, knots, coefficients, degree: int, duration: float | None = None):
         t = np.asarray(knots, dtype=float)
@@ -124,8 +134,13 @@ class BSplineReference(Reference):
         if self.config is not None:
             return dict(self.config)
         d = self.to_dict()
-        return {"kind": "spline", "degree": d["degree"], "duration": d["duration"], "knots": d["knots"],
-                "coefficients": d["coefficients"]}  # fmt: skip
+        return {
+            "kind": "spline",
+            "degree": d["degree"],
+            "duration": d["duration"],
+            "knots": d["knots"],
+            "coefficients": d["coefficients"],
+        }
 
     # -- file I/O ----------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -1,0 +1,375 @@
+"""The plan loop: refuse what cannot be feasible, solve, check densely, refine, verify."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from wmr_adrc.errors import ConfigError, PlanningError
+from wmr_adrc.planning.basis import assemble, end_weights, interval_of, place_slots
+from wmr_adrc.planning.guess import Candidate, candidate_guesses, no_path_between, route_guess, sides
+from wmr_adrc.planning.nlp import DEFAULT_CACHE, SPARE_SLOTS, SolverCache, nlp_params, solve_once, structure
+from wmr_adrc.planning.problem import PlannerOptions, PlanningProblem, Room
+from wmr_adrc.planning.report import PlanReport
+from wmr_adrc.planning.verify import dense_check, spline_cost
+from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
+
+__all__ = ["plan"]
+
+
+def _refuse(problem: PlanningProblem, msg: str, t_start: float, guess: str = ""):
+    rep = PlanReport(status="infeasible", message=msg, solve_time=time.perf_counter() - t_start, initial_guess=guess)
+    raise PlanningError(msg, rep.to_dict())
+
+
+def _new_points(grid: dict, problem: PlanningProblem, options: PlannerOptions, rounds: int) -> np.ndarray:
+    """Times [s] to add after a solve whose dense check found violations.
+
+    For every stretch of consecutive violating samples: its worst time, its ends, and a
+    uniform set with spacing ``h / 2^rounds`` (h: the initial collocation spacing) over the
+    stretch widened by one such spacing on each side, so the local spacing shrinks
+    geometrically where the path keeps cutting in (a path sliding round an obstacle's
+    corner). A near-stop (speed below half of ``min_speed``: a cusp hiding between
+    collocation points) gets a cluster of points around it.
+    """
+    x, y, t = grid["x"], grid["y"], grid["t"]
+    h = problem.duration / (options.collocation_per_interval * options.intervals)
+    hr = h / 2.0**rounds
+    viols = []
+    for o in problem.obstacles:
+        viols.append((problem.clearance - o.signed_distance(x, y), options.penetration_tolerance))
+    v = np.sqrt(grid["v2"])
+    slow = problem.min_speed - v
+    cluster = [np.zeros(0)]
+    if slow.max() > 0.5 * problem.min_speed:
+        cluster.append(t[int(np.argmax(slow))] + h * np.linspace(-1.0, 1.0, 9))
+    viols.append((slow, options.limit_tolerance))
+    if problem.max_speed is not None:
+        viols.append((v - problem.max_speed, options.limit_tolerance))
+    if problem.max_angular_rate is not None:
+        viols.append((np.abs(grid["w"]) - problem.max_angular_rate, options.limit_tolerance))
+    if problem.max_wheel_speed is not None:
+        viols.append((grid["wheel"] - problem.max_wheel_speed, options.limit_tolerance))
+    out = cluster
+    for val, tol in viols:
+        bad = val > tol
+        if not bad.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(np.int8), [0]])))
+        for lo, hi in zip(edges[::2], edges[1::2]):
+            a, b = t[lo] - hr, t[hi - 1] + hr
+            m = min(12, int(np.ceil((b - a) / hr)) + 1)
+            out.append(np.array([t[lo], t[lo + int(np.argmax(val[lo:hi]))], t[hi - 1]]))
+            out.append(np.linspace(a, b, m))
+    return np.unique(np.clip(np.concatenate(out), 0.0, problem.duration))
+
+
+def plan(
+    problem: PlanningProblem,
+    options: PlannerOptions | None = None,
+    *,
+    cache: SolverCache | None = None,
+    via=None,
+) -> BSplineReference:
+    """Plan the optimal flat B-spline reference for ``problem``.
+
+    Parameters
+    ----------
+    problem : PlanningProblem
+    options : PlannerOptions, optional
+    cache : SolverCache, optional
+        Where built NLPs are kept; default :data:`~wmr_adrc.planning.nlp.DEFAULT_CACHE`.
+    via : array_like, shape (m, 2), optional
+        Plan only from the route start -> these points [m] -> goal (the route the user
+        means, or one start of a multi-start); default: the route classes of the grid.
+
+    Returns
+    -------
+    BSplineReference
+        The reference on ``[0, duration]``, with ``.report`` (a :class:`PlanReport`
+        whose checks all passed) and ``.problem`` (``problem``) attached.
+
+    Raises
+    ------
+    PlanningError
+        If the start or goal is inside an inflated obstacle or outside the room, if
+        IPOPT fails, or if the tolerances are not met within ``options.max_rounds``
+        solves; ``err.report`` holds the report (as a dict).
+
+    Examples
+    --------
+    >>> ref = plan(paper_problem())                      # doctest: +SKIP
+    >>> ref.report.worst_penetration <= 1e-4             # doctest: +SKIP
+    True
+    """
+    t_start = time.perf_counter()
+    options = options or PlannerOptions()
+    cache = DEFAULT_CACHE if cache is None else cache
+    if not isinstance(problem, PlanningProblem):
+        raise ConfigError(f"plan: problem must be a PlanningProblem, got {type(problem).__name__}")
+    k, T = options.degree, problem.duration
+    # refuse what cannot be feasible before solving
+    for label, pose in (("start", problem.start), ("goal", problem.goal)):
+        for i, o in enumerate(problem.obstacles):
+            sd = float(o.signed_distance(pose[0], pose[1]))
+            if sd < problem.clearance:
+                _refuse(
+                    problem,
+                    f"infeasible: the {label} ({pose[0]:g}, {pose[1]:g}) is {sd:.3g} m from obstacle "
+                    f"{o.name or i} ({o.kind}), less than the clearance {problem.clearance:g} m",
+                    t_start,
+                )
+        if problem.room is not None and float(problem.room.violation(pose[0], pose[1])) > 0:
+            _refuse(problem, f"infeasible: the {label} ({pose[0]:g}, {pose[1]:g}) is outside the room", t_start)
+
+    knots_tau = clamped_knots(1.0, options.intervals, k)
+    knots_t = clamped_knots(T, options.intervals, k)
+
+    # bounds: room box on the control points (convex hull => every t), boundary speeds
+    n = knots_tau.size - k - 1
+    m = n - 4
+    inf = np.inf
+    room = problem.room
+    lbx = np.concatenate([np.full(m, room.xmin if room else -inf), np.full(m, room.ymin if room else -inf)])
+    ubx = np.concatenate([np.full(m, room.xmax if room else inf), np.full(m, room.ymax if room else inf)])
+    d0, d1 = end_weights(knots_tau, k)
+    for label, pose, s, sign, d in (
+        ("start", problem.start, problem.start_speed, 1.0, d0),
+        ("goal", problem.goal, problem.goal_speed, -1.0, d1),
+    ):
+        cap = min(_speed_cap(pose[0], pose[1], pose[2], sign, T / d, room), problem.max_speed or inf)
+        lo, hi = (s, s) if s is not None else (problem.min_speed, cap)
+        if hi < lo:
+            _refuse(problem, f"infeasible: the {label} heading leaves the room at once (the {label} speed "
+                    f"must be <= {max(cap, 0.0):.3g} m/s to keep the spline in the room)", t_start)  # fmt: skip
+        lbx = np.append(lbx, lo)
+        ubx = np.append(ubx, hi)
+
+    if via is not None:
+        pts = np.asarray(via, dtype=float).reshape(-1, 2)
+        if not np.all(np.isfinite(pts)):
+            raise ConfigError("plan: via points must be finite (x, y) pairs")
+        poly = np.vstack([problem.start[:2], pts, problem.goal[:2]])
+        cr, r0, r1 = route_guess(problem, options, knots_tau, poly)
+        length = float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1)))
+        cands = [Candidate(cr, r0, r1, "via", 0, length, poly)]
+    else:
+        cands = candidate_guesses(problem, options, knots_tau)
+    if cands[0].guess == "hermite (no grid path)":
+        blockers = no_path_between(problem)
+        if blockers is not None:  # proved on the relaxed grid: no path keeps the clearance
+            names = ", ".join(problem.obstacles[i].name or f"{problem.obstacles[i].kind}{i}" for i in blockers)
+            _refuse(
+                problem,
+                f"infeasible: no path from start to goal keeps the clearance {problem.clearance:g} m; "
+                f"blocked by {names or 'the room walls'}",
+                t_start,
+                cands[0].guess,
+            )
+
+    # route classes: a first solve (no refinement) of each, in order of length, skipping a
+    # class whose estimate (J >= L^2 / T + turn_weight Theta^2 / T, with L and Theta of its
+    # grid route shrunk for the guard band) cannot beat the best first solve; then the full
+    # descent (refinement and verification) of the classes in order of their first cost,
+    # until the next first cost exceeds the best verified cost
+    best, first_fail, tried = None, None, []
+    iterations = rounds = 0
+    built_any = loaded_any = False
+    screened = []
+    for cand in cands:
+        bound = _estimate(problem, options, cand)
+        entry = {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
+        if len(screened) >= options.routes:
+            break
+        best1 = min((a.rep_kw["cost"] for _, a in screened if "cost" in a.rep_kw), default=np.inf)
+        if bound >= best1:
+            tried.append({**entry, "status": "skipped (estimate)"})
+            continue
+        one = 1 if len(cands) > 1 else options.max_rounds
+        att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, one)
+        screened.append((entry, att))
+    for entry, att in sorted(screened, key=lambda ea: ea[1].rep_kw.get("cost", np.inf)):
+        first = att
+        iterations += att.iterations
+        rounds += att.rounds
+        built_any |= att.built
+        loaded_any |= att.loaded
+        if att.status == "unverified" and att.rounds < options.max_rounds and "cost" in att.rep_kw:
+            if best is not None and att.rep_kw["cost"] >= best.rep_kw["cost"]:
+                tried.append({**entry, "status": "not refined", "first_cost": att.rep_kw["cost"]})
+                continue
+            att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, att.cand, options.max_rounds)
+            iterations += att.iterations
+            rounds += att.rounds
+            built_any |= att.built
+            loaded_any |= att.loaded
+        cost = att.rep_kw.get("cost", float("nan"))
+        tried.append({**entry, "status": att.status, "cost": cost, "first_cost": first.rep_kw.get("cost"),
+                      "rounds": att.rounds, "sides": att.sides})  # fmt: skip
+        if att.status == "solved" and (best is None or cost < best.rep_kw["cost"]):
+            best = att
+        elif att.status != "solved" and first_fail is None:
+            first_fail = att
+    tried.sort(key=lambda e: e["length"])  # in the order of the classes' route lengths
+    if best is None:
+        att = first_fail
+        rep = PlanReport(
+            status=att.status,
+            solve_time=time.perf_counter() - t_start,
+            built=built_any,
+            loaded=loaded_any,
+            message=att.message,
+            routes=tried,
+            **{**att.rep_kw, "rounds": rounds, "iterations": iterations},
+        )
+        raise PlanningError(att.error, rep.to_dict())
+    rep = PlanReport(
+        status="solved",
+        solve_time=time.perf_counter() - t_start,
+        built=built_any,
+        loaded=loaded_any,
+        routes=tried,
+        **{**best.rep_kw, "rounds": rounds, "iterations": iterations},
+    )
+    ref = best.ref
+    ref.report, ref.problem = rep, problem
+    return ref
+
+
+@dataclass
+class _Descent:
+    """What one descent from one first guess gave."""
+
+    status: str  # "solved", "unverified", "failed" or "infeasible"
+    ref: BSplineReference | None
+    rep_kw: dict
+    iterations: int
+    rounds: int
+    built: bool
+    loaded: bool
+    message: str = ""
+    error: str = ""
+    sides: dict | None = None
+    cand: object = None
+
+
+def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
+    """Estimate from below of the cost of a route class: ``(0.9 L)^2 / T + turn_weight (0.5 Theta)^2 / T``.
+
+    By Cauchy-Schwarz ``int v^2 dt >= L^2 / T`` and ``int w^2 dt >= Theta^2 / T`` for a path
+    of length L and total absolute turning Theta; L and Theta are those of the class's
+    grid route (heading changes at its corners, from the start heading, to the goal
+    heading), shrunk by 10 % and 50 % because that route is a guarded polyline.
+    """
+    if cand.poly is None or len(cand.poly) < 2 or options.cost != "energy":
+        return 0.0
+    d = np.diff(cand.poly, axis=0)
+    d = d[np.hypot(d[:, 0], d[:, 1]) > 1e-9]
+    length = float(np.sum(np.hypot(d[:, 0], d[:, 1])))
+    ang = np.concatenate([[problem.start[2]], np.arctan2(d[:, 1], d[:, 0]), [problem.goal[2]]])
+    turn = float(np.sum(np.abs((np.diff(ang) + np.pi) % (2 * np.pi) - np.pi)))
+    T = problem.duration
+    return (0.9 * length) ** 2 / T + options.turn_weight * (0.5 * turn) ** 2 / T
+
+
+def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_rounds: int) -> _Descent:
+    """Solve, check densely, refine, from one first guess; never raises for a failed solve."""
+    k, T = options.degree, problem.duration
+    m = knots_tau.size - k - 1 - 4
+    c0, guess = cand.c, cand.guess
+    initial_cost = spline_cost(BSplineReference(knots_t, c0, k, T), options)
+    s0, s1 = float(np.clip(cand.s0, lbx[-2], ubx[-2])), float(np.clip(cand.s1, lbx[-1], ubx[-1]))
+    z = z_init = np.clip(np.concatenate([c0[:, 2:-2].ravel(), [s0, s1]]), lbx, ubx)
+    nint = options.intervals
+    tau = np.linspace(0.0, 1.0, options.collocation_per_interval * nint + 1)
+    per = options.collocation_per_interval + 1
+    slots = place_slots(tau, nint, per)
+    iterations, rounds, built_any, loaded_any = 0, 0, False, False
+    lam = None
+    rep_kw: dict = {"initial_cost": initial_cost, "initial_guess": guess}
+    while True:
+        rounds += 1
+        nlp, source = cache.get(structure(problem, options, per))
+        built_any |= source == "built"
+        loaded_any |= source == "disk"
+        p = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, assemble(z, problem, knots_tau, k))
+        args = {"x0": z, "p": p, "lbx": lbx, "ubx": ubx, "lbg": nlp.g_lo, "ubg": np.inf}
+        warm = lam is not None and lam[1].size == nlp.n_g
+        if warm:
+            args["lam_x0"], args["lam_g0"] = lam
+        sol, ok, status, its = solve_once(nlp.warm_solver if warm else nlp.solver, args)
+        iterations += its
+        if not ok and warm:  # a warm start that fails is retried cold from the previous point
+            args.pop("lam_x0"), args.pop("lam_g0")
+            sol, ok, status, its = solve_once(nlp.solver, args)
+            iterations += its
+        if not ok and rounds > 1:  # a refinement round that fails is retried from the initial guess
+            args["x0"] = z_init
+            args["p"] = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, c0)
+            sol, ok, status, its = solve_once(nlp.solver, args)
+            iterations += its
+        if not ok:
+            kind = "infeasible" if "Infeasible" in status else "failed"
+            rep_kw.update(solver_status=status, collocation_points=int(slots[1].sum()))
+            return _Descent(kind, None, rep_kw, iterations, rounds, built_any, loaded_any, f"IPOPT: {status}",
+                            f"planning failed: IPOPT returned {status} in round {rounds}", cand=cand)  # fmt: skip
+        z = np.asarray(sol["x"]).ravel()
+        lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        c = assemble(z, problem, knots_tau, k)
+        s0, s1 = float(z[2 * m]), float(z[2 * m + 1])
+        ref = BSplineReference(knots_t, c, k, T)
+        chk, grid = dense_check(ref, problem, options.check_step)
+        new = _new_points(grid, problem, options, rounds)
+        done = chk["worst_penetration"] <= options.penetration_tolerance and (
+            chk["limits"]["worst_violation"] <= options.limit_tolerance
+        )
+        rep_kw = dict(
+            solver_status=status, collocation_points=int(slots[1].sum()),
+            cost=spline_cost(ref, options), initial_cost=initial_cost, initial_guess=guess, start_speed=s0,
+            goal_speed=s1, obstacles=chk["obstacles"], worst_penetration=chk["worst_penetration"],
+            worst_room_violation=chk["worst_room_violation"], limits=chk["limits"],
+            boundary_error=chk["boundary_error"], check_step=options.check_step,
+        )  # fmt: skip
+        if done or rounds >= max_rounds or new.size == 0:
+            break
+        grown = place_slots(new / T, nint, per, slots)
+        if grown is None:  # an interval is full: a larger structure (cold start)
+            need = int(np.bincount(interval_of(new / T, nint), minlength=nint).max())
+            per = max(2 * per, per + need + SPARE_SLOTS)  # grow in big steps: every new size is a new NLP
+            grown = place_slots(new / T, nint, per, slots)
+            lam = None
+        slots = grown
+    ok = done and chk["worst_room_violation"] <= 1e-9
+    side = sides(problem, grid["x"], grid["y"])
+    if ok:
+        return _Descent("solved", ref, rep_kw, iterations, rounds, built_any, loaded_any, sides=side, cand=cand)
+    return _Descent(
+        "unverified", ref, rep_kw, iterations, rounds, built_any, loaded_any, "tolerances not met",
+        f"planning failed: after {rounds} rounds the worst penetration is {rep_kw['worst_penetration']:.3g} m "
+        f"and the worst limit violation {rep_kw['limits'].get('worst_violation', float('nan')):.3g}",
+        side,
+        cand,
+    )  # fmt: skip
+
+
+def _speed_cap(x: float, y: float, theta: float, sign: float, scale: float, room: Room | None) -> float:
+    """Largest boundary speed that keeps the control point next to an end inside the room.
+
+    That point is ``(x, y) + sign * scale * s * (cos theta, sin theta)``; returns inf
+    without a room, and a negative number if no speed > 0 fits (heading out of a wall).
+    """
+    if room is None:
+        return np.inf
+    cap = np.inf
+    for pos, dirc, lo, hi in ((x, math.cos(theta), room.xmin, room.xmax), (y, math.sin(theta), room.ymin, room.ymax)):
+        step = sign * scale * dirc
+        if step > 1e-12:
+            cap = min(cap, (hi - pos) / step)
+        elif step < -1e-12:
+            cap = min(cap, (lo - pos) / step)
+    return cap
+
+
