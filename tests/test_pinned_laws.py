@@ -16,14 +16,7 @@ import numpy as np
 import pytest
 
 from wmr_adrc.controllers.laws import (
-    CP_B,
-    CP_MAX_V,
-    CP_MAX_W,
-    CP_MAX_WACC,
-    CP_MAX_WHEEL,
-    CP_R,
-    CP_SIZE,
-    CP_T,
+    CP,
     LIMIT_MARGIN,
     actuator_stage,
     fbadrc_virtual,
@@ -136,20 +129,23 @@ R, B = 0.1, 0.15
 
 
 def _cp(W=math.inf, A=math.inf, V=math.inf, Wb=math.inf, T=0.01):
-    cp = np.zeros(CP_SIZE)
-    cp[CP_R], cp[CP_B], cp[CP_T] = R, B, T
-    cp[CP_MAX_WHEEL], cp[CP_MAX_WACC], cp[CP_MAX_V], cp[CP_MAX_W] = W, A, V, Wb
+    cp = np.zeros(len(CP))
+    cp[CP.r], cp[CP.b], cp[CP.T] = R, B, T
+    cp[CP.max_wheel], cp[CP.max_wacc], cp[CP.max_v], cp[CP.max_w] = W, A, V, Wb
     return cp
 
 
-def _stage(W, A, V, Wb, T, v, w_prev, u1, u2):
+def _stage(W, A, V, Wb, T, v, w_prev, u1, u2, v_prev=None):
     """The stage of the docstring of ``actuator_stage``, written again: rate, then |w|, then |v_next|."""
+    v_prev = v if v_prev is None else v_prev
     m = LIMIT_MARGIN
     a, w = u1, u2
     need = T * abs(u1) + B * abs(u2 - w_prev)  # 1. each wheel changes by <= A T per sample
     if need > R * A * T * m:
         sc = R * A * T * m / need
         a, w = u1 * sc, w_prev + (u2 - w_prev) * sc
+    budget = max(R * A * T * m - abs(v - v_prev), 0.0) / B  # the step from the last command carries its ramp
+    w = min(max(w, w_prev - budget), w_prev + budget)
     m_w = min(max((R * W - abs(v)) / B * m, 0.0), Wb * m)  # 2. |w| <= max_w, |v| + b|w| <= r W
     w = min(max(w, -m_w), m_w)
     v_max = max(min(V, R * W - B * abs(w)) * m, 0.0)  # 3. |v_next| <= max_v, |v_next| + b|w| <= r W
@@ -173,7 +169,7 @@ STAGE_CASES = [
 @pytest.mark.parametrize("W, A, V, Wb, v, w_prev, u1, u2", STAGE_CASES)
 def test_actuator_stage_is_its_specification(W, A, V, Wb, v, w_prev, u1, u2):
     T = 0.01
-    got = actuator_stage(_cp(W, A, V, Wb, T), v, w_prev, u1, u2)
+    got = actuator_stage(_cp(W, A, V, Wb, T), v, v, w_prev, u1, u2)
     np.testing.assert_allclose(got, _stage(W, A, V, Wb, T, v, w_prev, u1, u2), rtol=1e-13, atol=1e-15)
     a, w, vn = got
     assert vn == pytest.approx(v + T * a, rel=1e-13, abs=1e-15)  # (13) over the sample
@@ -182,7 +178,7 @@ def test_actuator_stage_is_its_specification(W, A, V, Wb, v, w_prev, u1, u2):
 
 
 def test_actuator_stage_inside_the_limits_passes_the_request():
-    a, w, vn = actuator_stage(_cp(12.0, 60.0, 1.0, 4.0), 0.3, 0.2, 0.5, 0.25)
+    a, w, vn = actuator_stage(_cp(12.0, 60.0, 1.0, 4.0), 0.3, 0.3, 0.2, 0.5, 0.25)
     assert (a, w) == (0.5, 0.25) and vn == 0.3 + 0.01 * 0.5
 
 
@@ -194,17 +190,18 @@ def test_actuator_stage_random_requests_match_the_specification():
         v = rng.uniform(-1, 1) * min(V, R * W)
         w_prev = rng.uniform(-1, 1) * min(Wb, (R * W - abs(v)) / B)
         u1, u2 = rng.normal(0, 20), rng.normal(0, 8)
-        got = actuator_stage(_cp(W, A, V, Wb, T), v, w_prev, u1, u2)
+        got = actuator_stage(_cp(W, A, V, Wb, T), v, v, w_prev, u1, u2)
         np.testing.assert_allclose(got, _stage(W, A, V, Wb, T, v, w_prev, u1, u2), rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("v", [1.2, -1.5])
-def test_actuator_stage_brings_a_speed_beyond_the_wheel_limit_back_with_w_zero(v):
-    """Outside the stage's own operation (|v| > r W, e.g. a robot pushed): no turn rate, v back to the limit."""
+def test_actuator_stage_brings_a_speed_beyond_the_wheel_limit_back_and_holds_w(v):
+    """Outside the stage's own operation (|v| > r W, e.g. a robot pushed): no command is within the
+    limits, so w stays at the hold point (w_prev, not the request) and v is brought back to the limit."""
     W = 10.0
-    a, w, vn = actuator_stage(_cp(W=W), v, 0.3, 0.5, 2.0)
-    assert w == 0.0
-    assert vn == pytest.approx(math.copysign(R * W, v), rel=1e-9) and abs(vn) <= R * W
+    a, w, vn = actuator_stage(_cp(W=W), v, v, 0.3, 0.5, 2.0)
+    assert w == 0.3
+    assert vn == pytest.approx(math.copysign(R * W - B * w, v), rel=1e-9) and abs(vn) + B * w <= R * W
 
 
 # ------------------------------------------------------------------ flat outputs (10)-(12)

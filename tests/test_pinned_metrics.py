@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from wmr_adrc.analysis.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators, metrics_from_series
-from wmr_adrc.simulation import kernel as K
+from wmr_adrc.simulation.kernel import M_SIZE, M
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators, metrics_from_series
 
 T = 0.5
 E = np.array([0.3, 0.4, 0.0, 1.2, 0.5])  # position errors at t = 0, 0.5, 1.0, 1.5, 2.0
@@ -59,19 +59,19 @@ def test_metrics_from_series_by_hand():
 
 
 def _accumulators():
-    m = np.zeros(K.M_SIZE)
+    m = np.zeros(M_SIZE)
     after = 2
-    m[K.M_NDONE] = 5
-    m[K.M_SSE] = np.sum(E**2)
-    m[K.M_SSE_AFTER] = np.sum(E[after:] ** 2)
-    m[K.M_NAFTER] = 3
-    m[K.M_MAX_AFTER] = 1.2
-    m[K.M_FINAL] = 0.5
-    m[K.M_IAE], m[K.M_ISE], m[K.M_ITAE] = HAND["iae"], HAND["ise"], HAND["itae"]
-    m[K.M_EFFORT], m[K.M_TV_V], m[K.M_TV_W] = HAND["control_effort"], HAND["tv_v"], HAND["tv_w"]
-    m[K.M_PEAK_WHEEL] = 4.0
-    m[K.M_TAU_SSE_X], m[K.M_TAU_SSE_Y] = 0.29, 1.25
-    m[K.M_SAT] = 2
+    m[M.ndone] = 5
+    m[M.sse] = np.sum(E**2)
+    m[M.sse_after] = np.sum(E[after:] ** 2)
+    m[M.nafter] = 3
+    m[M.max_after] = 1.2
+    m[M.final] = 0.5
+    m[M.iae], m[M.ise], m[M.itae] = HAND["iae"], HAND["ise"], HAND["itae"]
+    m[M.effort], m[M.tv_v], m[M.tv_w] = HAND["control_effort"], HAND["tv_v"], HAND["tv_w"]
+    m[M.peak_wheel] = 4.0
+    m[M.tau_sse_x], m[M.tau_sse_y] = 0.29, 1.25
+    m[M.sat] = 2
     return m
 
 
@@ -88,7 +88,7 @@ def test_metrics_from_accumulators_by_hand(controller):
 
 def test_no_sample_after_the_window_gives_none():
     m = _accumulators()
-    m[K.M_NAFTER] = 0
+    m[M.nafter] = 0
     got = metrics_from_accumulators(m, "fbadrc")
     assert got["rmse_after"] is None and got["max_error_after"] is None and got["tau_rmse_after_x"] is None
     assert got["rmse"] == pytest.approx(HAND["rmse"], rel=1e-13)
@@ -97,7 +97,7 @@ def test_no_sample_after_the_window_gives_none():
 @pytest.mark.parametrize("controller", ["fbadrc", "fsmc"])
 def test_diverged_run_has_no_metrics(controller):
     m = _accumulators()
-    m[K.M_STATUS], m[K.M_TFAIL] = 1.0, 3.25
+    m[M.status], m[M.tfail] = 1.0, 3.25
     got = metrics_from_accumulators(m, controller)
     assert got["status"] == "diverged" and got["t_fail"] == 3.25
     assert all(got[k] is None for k in METRIC_KEYS)

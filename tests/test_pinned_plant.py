@@ -21,17 +21,12 @@ from wmr_adrc.robot.kinematics import (
     uncertain_velocity,
     wheels_to_body,
 )
-from wmr_adrc.robot.signals import Signal
-from wmr_adrc.simulation.kernel import (
-    DT_COS0,
-    DT_SIN0,
-    DT_STAGE,
+from wmr_adrc.robot.plant import plant_rhs, rk4_step, rk4_step_dist, rotate
+from wmr_adrc.robot.signals import (
+    DT,
+    Signal,
     disturbance_table,
     dt_width,
-    plant_rhs,
-    rk4_step,
-    rk4_step_dist,
-    rotate,
     table_rate,
     table_value,
 )
@@ -144,6 +139,7 @@ def test_disturbance_table_holds_the_signal_values():
     N, n_sub, dt = 7, 3, 0.004
     T = n_sub * dt
     tab = disturbance_table(px, py, N, n_sub, dt, T)
+    DT_SIN0, DT_COS0, DT_STAGE = DT.sin0, DT.cos0, len(DT)
     assert tab.shape == (3, N, dt_width(n_sub)) and dt_width(n_sub) == 2 + 2 * n_sub
     for k in range(N):
         t = k * T
