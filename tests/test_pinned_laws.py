@@ -231,3 +231,13 @@ def test_flat_to_state_at_rest_gives_zero_turn_rate_and_speed_change():
 def test_exact_inverse_refuses_zero_speed_with_its_own_message():
     with pytest.raises(ZeroDivisionError, match="B_r is singular at v = 0"):
         decoupling_inverse(0.3, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("gamma_c, xi", [(2.5, 0.9), (2.0, 1.0), (0.7, 0.5)])
+def test_tracking_gains_are_22(gamma_c, xi):
+    from wmr_adrc.controllers.laws import tracking_gains
+
+    lam1, lam2 = tracking_gains(gamma_c, xi)
+    assert lam1 == pytest.approx(gamma_c**2, rel=1e-15) and lam2 == pytest.approx(2 * xi * gamma_c, rel=1e-15)
+    # both error poles of s^2 + lambda_2 s + lambda_1 at natural frequency gamma_c, damping xi
+    np.testing.assert_allclose(np.abs(np.roots([1.0, lam2, lam1])), gamma_c, rtol=1e-12)
