@@ -21,6 +21,8 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
+	$(BIN)/mypy
 
 # every benchmark BENCH_REPEATS times into one results file (medians, spread, machine, load,
 # date); the README's benchmark table is generated from it (benchmarks/report.py)

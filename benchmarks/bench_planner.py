@@ -134,8 +134,10 @@ def fresh_process_times(n: int) -> dict:
     opts = planning.PlannerOptions()
     key = structure(planning.paper_problem(), opts, opts.collocation_per_interval + 1)
     planning.SolverCache(compile="wait").get(key)
-    code = ("from wmr_adrc import planning; r = planning.plan(planning.paper_problem()); "
-            "print(r.report.solve_time, r.report.loaded)")  # fmt: skip
+    code = (
+        "from wmr_adrc import planning; r = planning.plan(planning.paper_problem()); "
+        "print(r.report.solve_time, r.report.loaded)"
+    )
     plan_t, wall, loaded = [], [], []
     for _ in range(n):
         t0 = time.perf_counter()
@@ -150,8 +152,10 @@ def door(gap: float, clearance: float = 0.2):
     """Paper room cut at y = 3 by two benches from the walls to a door of width ``gap`` [m] at x = 2."""
     from wmr_adrc import planning
 
-    obs = (planning.RectangleObstacle(-1.0, 2.0 - gap / 2, 2.9, 3.1, name="left bench"),
-           planning.RectangleObstacle(2.0 + gap / 2, 5.0, 2.9, 3.1, name="right bench"))  # fmt: skip
+    obs = (
+        planning.RectangleObstacle(-1.0, 2.0 - gap / 2, 2.9, 3.1, name="left bench"),
+        planning.RectangleObstacle(2.0 + gap / 2, 5.0, 2.9, 3.1, name="right bench"),
+    )
     return planning.paper_problem(obstacles=obs, clearance=clearance, start=(0.5, 0.5, math.radians(45.0)))
 
 
@@ -162,9 +166,13 @@ def hard_cases() -> tuple[list[str], dict]:
 
     w = (4.0 - 3 * 0.2) / 2  # two benches leaving three 0.2 m gaps, clearance 0.5 m: infeasible
     blocked = planning.paper_problem(
-        obstacles=(planning.RectangleObstacle(0.2, 0.2 + w, 2.9, 3.1, name="left bench"),
-                   planning.RectangleObstacle(0.4 + w, 0.4 + 2 * w, 2.9, 3.1, name="right bench")),
-        clearance=0.5, start=(0.5, 0.5, math.radians(45.0)))  # fmt: skip
+        obstacles=(
+            planning.RectangleObstacle(0.2, 0.2 + w, 2.9, 3.1, name="left bench"),
+            planning.RectangleObstacle(0.4 + w, 0.4 + 2 * w, 2.9, 3.1, name="right bench"),
+        ),
+        clearance=0.5,
+        start=(0.5, 0.5, math.radians(45.0)),
+    )
     lines, nums = [], {}
     t0 = time.perf_counter()
     try:
@@ -182,9 +190,11 @@ def hard_cases() -> tuple[list[str], dict]:
             dt = time.perf_counter() - t0
             if label == "warm":
                 nums[f"door_{gap}_warm_s"] = dt
-            lines.append(f"door {gap} m (clearance 0.2 m), {label}: {dt:.2f} s, {rep.rounds} solves, "
-                         f"{rep.iterations} IPOPT iterations, {rep.collocation_points} collocation points, "
-                         f"worst penetration {rep.worst_penetration:.1e} m")  # fmt: skip
+            lines.append(
+                f"door {gap} m (clearance 0.2 m), {label}: {dt:.2f} s, {rep.rounds} solves, "
+                f"{rep.iterations} IPOPT iterations, {rep.collocation_points} collocation points, "
+                f"worst penetration {rep.worst_penetration:.1e} m"
+            )
     return lines, nums
 
 
@@ -200,10 +210,21 @@ def main(argv=None) -> int:
     return 0
 
 
-UNITS = {"ours_ms": "ms", "ours_free_ms": "ms", "ours_cold_s": "s", "ours_free_cold_s": "s",
-         "python_control_s": "s", "ratio_python_control": "x", "ours_penetration_m": "m",
-         "python_control_penetration_m": "m", "fresh_plan_ms": "ms", "fresh_process_s": "s",
-         "infeasible_refusal_ms": "ms", "door_0.5_warm_s": "s", "door_0.42_warm_s": "s"}  # fmt: skip
+UNITS = {
+    "ours_ms": "ms",
+    "ours_free_ms": "ms",
+    "ours_cold_s": "s",
+    "ours_free_cold_s": "s",
+    "python_control_s": "s",
+    "ratio_python_control": "x",
+    "ours_penetration_m": "m",
+    "python_control_penetration_m": "m",
+    "fresh_plan_ms": "ms",
+    "fresh_process_s": "s",
+    "infeasible_refusal_ms": "ms",
+    "door_0.5_warm_s": "s",
+    "door_0.42_warm_s": "s",
+}
 
 
 def measure(args) -> dict:
@@ -229,9 +250,17 @@ def measure(args) -> dict:
             cpu.append(time.process_time() - c0)
         pen, room = dense_check(res(grid), problem)
         rows.append(
-            (f"wmr_adrc, {label}", statistics.median(times), min(times), statistics.median(cpu), cold, pen, room,
-             res.report)
-        )  # fmt: skip
+            (
+                f"wmr_adrc, {label}",
+                statistics.median(times),
+                min(times),
+                statistics.median(cpu),
+                cold,
+                pen,
+                room,
+                res.report,
+            )
+        )
 
     fresh = fresh_process_times(args.fresh)
     hard, hard_nums = hard_cases()
@@ -247,42 +276,61 @@ def measure(args) -> dict:
     pc_pen, pc_room = dense_check(x[:2], fixed)
     pc_ok = getattr(pc, "success", None)
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
-          f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after; python {platform.python_version()}")  # fmt: skip
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
+        f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after; python {platform.python_version()}"
+    )
     print("median/min: wall time; cpu: median process CPU time (less sensitive to other load on the machine)")
-    print(f"problem: paper (Section 5), {len(fixed.obstacles)} obstacles, clearance {fixed.clearance} m, "
-          f"dense check every 1 ms")  # fmt: skip
+    print(
+        f"problem: paper (Section 5), {len(fixed.obstacles)} obstacles, clearance {fixed.clearance} m, "
+        f"dense check every 1 ms"
+    )
     print()
-    hdr = (f"{'planner':44s} {'median s':>9s} {'min s':>8s} {'cpu s':>8s} {'cold s':>8s} {'penetration m':>14s} "
-           f"{'room viol. m':>13s}")  # fmt: skip
+    hdr = (
+        f"{'planner':44s} {'median s':>9s} {'min s':>8s} {'cpu s':>8s} {'cold s':>8s} {'penetration m':>14s} "
+        f"{'room viol. m':>13s}"
+    )
     print(hdr)
     print("-" * len(hdr))
     pc_med = statistics.median(pc_times)
-    print(f"{'python-control point_to_point, fixed speeds':44s} {pc_med:9.3f} {min(pc_times):8.3f} "
-          f"{statistics.median(pc_cpu):8.3f} {'':>8s} {pc_pen:14.3e} {pc_room:13.3e}")  # fmt: skip
+    print(
+        f"{'python-control point_to_point, fixed speeds':44s} {pc_med:9.3f} {min(pc_times):8.3f} "
+        f"{statistics.median(pc_cpu):8.3f} {'':>8s} {pc_pen:14.3e} {pc_room:13.3e}"
+    )
     for label, med, mn, cpu_med, cold, pen, room, _rep in rows:
         print(f"{label:44s} {med:9.4f} {mn:8.4f} {cpu_med:8.4f} {cold:8.3f} {pen:14.3e} {room:13.3e}")
     print()
     if fresh["plan"]:
         p, w = sorted(fresh["plan"]), sorted(fresh["wall"])
-        print(f"fresh process, paper problem, compiled NLP on disk ({sum(fresh['loaded'])}/{len(p)} loaded): plan time "
-              f"median {1e3 * statistics.median(p):.0f} ms (min {1e3 * p[0]:.0f}, max {1e3 * p[-1]:.0f}); whole "
-              f"process median {statistics.median(w):.2f} s; 150 ms target "
-              f"{'met' if statistics.median(p) <= 0.15 else 'NOT met'}")  # fmt: skip
+        print(
+            f"fresh process, paper problem, compiled NLP on disk ({sum(fresh['loaded'])}/{len(p)} loaded): plan time "
+            f"median {1e3 * statistics.median(p):.0f} ms (min {1e3 * p[0]:.0f}, max {1e3 * p[-1]:.0f}); whole "
+            f"process median {statistics.median(w):.2f} s; 150 ms target "
+            f"{'met' if statistics.median(p) <= 0.15 else 'NOT met'}"
+        )
     for line in hard:
         print(line)
     ours = rows[0][1]
     print(f"ratio python-control / wmr_adrc (same problem, fixed speeds, medians): {pc_med / ours:.1f}x")
     print(f"python-control: success={pc_ok}, {args.points} time points, {args.pc_repeat} runs")
     for label, med, *_, rep in rows:
-        print(f"{label}: {rep.rounds} round(s), {rep.iterations} IPOPT iterations, cost {rep.cost:.4f}, "
-              f"100 ms target {'met' if med <= 0.1 else 'NOT met'} (median {1e3 * med:.0f} ms)")  # fmt: skip
-    return {"ours_ms": 1e3 * rows[0][1], "ours_free_ms": 1e3 * rows[1][1], "ours_cold_s": rows[0][4],
-            "ours_free_cold_s": rows[1][4], "python_control_s": pc_med, "ratio_python_control": pc_med / ours,
-            "ours_penetration_m": max(rows[0][5], rows[1][5]), "python_control_penetration_m": pc_pen,
-            "fresh_plan_ms": 1e3 * statistics.median(fresh["plan"]) if fresh["plan"] else float("nan"),
-            "fresh_process_s": statistics.median(fresh["wall"]) if fresh["wall"] else float("nan"),
-            **hard_nums}  # fmt: skip
+        print(
+            f"{label}: {rep.rounds} round(s), {rep.iterations} IPOPT iterations, cost {rep.cost:.4f}, "
+            f"100 ms target {'met' if med <= 0.1 else 'NOT met'} (median {1e3 * med:.0f} ms)"
+        )
+    return {
+        "ours_ms": 1e3 * rows[0][1],
+        "ours_free_ms": 1e3 * rows[1][1],
+        "ours_cold_s": rows[0][4],
+        "ours_free_cold_s": rows[1][4],
+        "python_control_s": pc_med,
+        "ratio_python_control": pc_med / ours,
+        "ours_penetration_m": max(rows[0][5], rows[1][5]),
+        "python_control_penetration_m": pc_pen,
+        "fresh_plan_ms": 1e3 * statistics.median(fresh["plan"]) if fresh["plan"] else float("nan"),
+        "fresh_process_s": statistics.median(fresh["wall"]) if fresh["wall"] else float("nan"),
+        **hard_nums,
+    }
 
 
 if __name__ == "__main__":

@@ -96,15 +96,19 @@ def main(argv=None) -> int:
         ratios.append(rep.cost / best)
         ratios1.append(one / best)
         tried = sum(1 for r in rep.routes if "cost" in r)
-        print(f"{i:3d} solved  {len(problem.obstacles)} obstacles, {tried} class(es) solved, {rep.rounds:2d} solves, "
-              f"{1e3 * times[-1]:6.0f} ms, cost {rep.cost:8.4f}, routes=1 {one:8.4f}, best of "
-              f"{len(starts)} starts {min(starts, default=float('nan')):8.4f}, ratio {ratios[-1]:.4f}")  # fmt: skip
+        print(
+            f"{i:3d} solved  {len(problem.obstacles)} obstacles, {tried} class(es) solved, {rep.rounds:2d} solves, "
+            f"{1e3 * times[-1]:6.0f} ms, cost {rep.cost:8.4f}, routes=1 {one:8.4f}, best of "
+            f"{len(starts)} starts {min(starts, default=float('nan')):8.4f}, ratio {ratios[-1]:.4f}"
+        )
     med = statistics.median(times) if times else float("nan")
     worst = max(times, default=float("nan"))
     print(f"solved and verified {solved}/{args.n}; median {1e3 * med:.0f} ms, worst {1e3 * worst:.0f} ms")
     if ratios:
-        print(f"cost / best found: worst {max(ratios):.4f}, median {statistics.median(ratios):.4f} "
-              f"(routes=1: worst {max(ratios1):.4f}); within 1 % on {sum(r <= 1.01 for r in ratios)}/{len(ratios)}")
+        print(
+            f"cost / best found: worst {max(ratios):.4f}, median {statistics.median(ratios):.4f} "
+            f"(routes=1: worst {max(ratios1):.4f}); within 1 % on {sum(r <= 1.01 for r in ratios)}/{len(ratios)}"
+        )
     return 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 import sys
 from pathlib import Path
 
@@ -10,6 +11,10 @@ import pytest
 from hypothesis import settings
 
 from wmr_adrc.scenario import load_scenario, scenario_from_dict
+
+# the planner compiles new NLP shapes to C in the background into the user's cache
+# (wmr_adrc.planning.compiled); the suite does not (tests of that cache pass their own directory)
+os.environ.setdefault("WMR_ADRC_CACHE_DIR", "")
 
 # first calls compile numba code (or load it from the cache): no per-example deadline
 settings.register_profile("wmr", deadline=None, max_examples=60)

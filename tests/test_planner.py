@@ -264,8 +264,9 @@ def test_acceleration_cost():
 
 def test_no_room_no_obstacles_is_straight():
     """Aligned poses, equal given speeds: the minimum of int x''^2 + y''^2 is the straight line at constant speed."""
-    problem = PlanningProblem(start=(0, 0, 0), goal=(5, 0, 0), duration=10, start_speed=0.5, goal_speed=0.5,
-                              obstacles=(), room=None)  # fmt: skip
+    problem = PlanningProblem(
+        start=(0, 0, 0), goal=(5, 0, 0), duration=10, start_speed=0.5, goal_speed=0.5, obstacles=(), room=None
+    )
     res = plan(problem, PlannerOptions(cost="acceleration"))
     t = np.linspace(0, 10, 101)
     d = res.derivatives(t, 2)

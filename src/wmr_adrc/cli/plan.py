@@ -89,10 +89,14 @@ def run(args) -> int:
     plot_plan(ref, problem, rep, out / "plan.png")
     clear = ", ".join(f"{o['name']} {o['min_distance']:.4f} m" for o in rep.obstacles) or "no obstacles"
     print(f"planned {stem}: {rep.status} ({rep.solver_status}) in {1e3 * rep.solve_time:.0f} ms, {rep.rounds} round(s)")
-    print(f"  cost {rep.cost:.5g} (initial guess {rep.initial_cost:.5g}), boundary speeds {rep.start_speed:.3g}, "
-          f"{rep.goal_speed:.3g} m/s")  # fmt: skip
+    print(
+        f"  cost {rep.cost:.5g} (initial guess {rep.initial_cost:.5g}), boundary speeds {rep.start_speed:.3g}, "
+        f"{rep.goal_speed:.3g} m/s"
+    )
     print(f"  min distance: {clear} (required {problem.clearance:g} m)")
-    print(f"  worst room violation {rep.worst_room_violation:.2g} m, worst limit violation "
-          f"{rep.limits.get('worst_violation', 0.0):.2g}")  # fmt: skip
+    print(
+        f"  worst room violation {rep.worst_room_violation:.2g} m, worst limit violation "
+        f"{rep.limits.get('worst_violation', 0.0):.2g}"
+    )
     print(f"  wrote {out / 'spline.json'}, {out / 'report.json'}, {out / 'plan.png'}")
     return 0

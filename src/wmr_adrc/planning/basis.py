@@ -63,6 +63,7 @@ def place_slots(tau: np.ndarray, nint: int, per: int, old=None):
         mask[l, free[: new.size]] = True
     return slot_tau, mask
 
+
 def end_weights(knots_tau: np.ndarray, k: int) -> tuple[float, float]:
     """End derivative weights of a clamped spline: ``c'(0) = d0 (c_1 - c_0)``, ``c'(1) = d1 (c_n - c_{n-1})``."""
     return k / (knots_tau[k + 1] - knots_tau[1]), k / (knots_tau[-2] - knots_tau[-k - 2])
@@ -88,5 +89,3 @@ def assemble(z: np.ndarray, problem: PlanningProblem, knots_tau, k: int) -> np.n
     c[:, -1] = (x1, y1)
     c[:, -2] = (x1 - T * s1 * math.cos(th1) / d1, y1 - T * s1 * math.sin(th1) / d1)
     return c
-
-

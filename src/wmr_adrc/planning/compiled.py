@@ -39,6 +39,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 __all__ = ["default_directory", "disk_key", "load", "publish", "schedule"]
 
@@ -142,7 +143,9 @@ def schedule(directory: pathlib.Path | None, key: tuple, wait: bool = False) -> 
     except OSError:
         return False
     cmd = [sys.executable, "-m", "wmr_adrc.planning.compiled", str(directory), json.dumps(list(key), default=list)]
-    kw = dict(stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
+    kw: dict[str, Any] = dict(
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True
+    )
     try:
         if wait:
             if subprocess.run(cmd, check=False, **kw).returncode == 0:
@@ -166,8 +169,8 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
     if lock is None:
         return None  # another helper is on it
     try:
-        with tempfile.TemporaryDirectory(dir=directory, prefix=f".{stem}.") as tmp:
-            tmp = pathlib.Path(tmp)
+        with tempfile.TemporaryDirectory(dir=directory, prefix=f".{stem}.") as tmpname:
+            tmp = pathlib.Path(tmpname)
             nlp = build(key)
             cwd = os.getcwd()
             os.chdir(tmp)  # CasADi writes generated code into the working directory (this process only)
@@ -176,10 +179,18 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
             finally:
                 os.chdir(cwd)
             cc = os.environ.get("CC", "cc")
-            subprocess.run([cc, *CFLAGS, str(tmp / "wmr_nlp.c"), "-o", str(tmp / "wmr_nlp.so"), "-lm"], check=True,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
-            record = {"format": FORMAT, "key": json.loads(json.dumps(list(key), default=list)),
-                      "sha256": _sha256(tmp / "wmr_nlp.so"), "cflags": list(CFLAGS)}  # fmt: skip
+            subprocess.run(
+                [cc, *CFLAGS, str(tmp / "wmr_nlp.c"), "-o", str(tmp / "wmr_nlp.so"), "-lm"],
+                check=True,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            record = {
+                "format": FORMAT,
+                "key": json.loads(json.dumps(list(key), default=list)),
+                "sha256": _sha256(tmp / "wmr_nlp.so"),
+                "cflags": list(CFLAGS),
+            }
             (tmp / "record.json").write_text(json.dumps(record))
             os.replace(tmp / "wmr_nlp.so", directory / f"{stem}.so")  # library first, then its record
             os.replace(tmp / "record.json", directory / f"{stem}.json")

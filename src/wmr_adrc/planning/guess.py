@@ -373,8 +373,9 @@ def class_routes(problem: PlanningProblem, a, b, rays: list[int], grid: Occupanc
         short = _shortcut(problem, poly, g.h, max(0.5 * g.extra, 0.0))
         if signature(problem, short, rays) != signature(problem, poly, rays):
             short = poly
-        out.append((signature(problem, short, rays), float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1))),
-                    short))  # fmt: skip
+        out.append(
+            (signature(problem, short, rays), float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1))), short)
+        )
     out.sort(key=lambda r: r[1])
     return out
 

@@ -16,6 +16,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -23,8 +24,19 @@ from wmr_adrc.planning.basis import end_weights, gauss
 from wmr_adrc.planning.problem import CircleObstacle, PlannerOptions, PlanningProblem
 from wmr_adrc.trajectories.bspline import basis_matrices, clamped_knots
 
-__all__ = ["DEFAULT_CACHE", "SPARE_SLOTS", "Nlp", "SolverCache", "build", "ipopt_options", "nlp_params",
-           "obstacle_rows", "sizes", "solve_once", "structure"]  # fmt: skip
+__all__ = [
+    "DEFAULT_CACHE",
+    "SPARE_SLOTS",
+    "Nlp",
+    "SolverCache",
+    "build",
+    "ipopt_options",
+    "nlp_params",
+    "obstacle_rows",
+    "sizes",
+    "solve_once",
+    "structure",
+]
 
 _BIG = 1e4  # added to the constraints of unused collocation slots (makes them inactive)
 SPARE_SLOTS = 3  # spare collocation slots per knot interval, added when refinement needs them
@@ -42,7 +54,7 @@ _WARM_OPTIONS = {
 class Nlp:
     """One NLP: its IPOPT solver, sizes, the constraint lower bounds, and where it came from."""
 
-    solver: object
+    solver: Any  # a casadi.Function (IPOPT)
     problem: dict | None  # the CasADi NLP (None when loaded from a compiled library)
     options: dict
     n_coef: int
@@ -182,8 +194,18 @@ def _from_disk(directory, key: tuple) -> Nlp | None:
     if have != {k: want[k] for k in ("x", "p", "g")}:
         return None  # not the NLP it claims to be: rebuild
     k, nint, _c, _q, n_near, _f, per, _m = key
-    return Nlp(solver, None, ipopt_options(key[-1]), want["n_coef"], per, n_near, want["g"], np.zeros(want["g"]),
-               time.perf_counter() - t0, library=lib)  # fmt: skip
+    return Nlp(
+        solver,
+        None,
+        ipopt_options(key[-1]),
+        want["n_coef"],
+        per,
+        n_near,
+        want["g"],
+        np.zeros(want["g"]),
+        time.perf_counter() - t0,
+        library=lib,
+    )
 
 
 #: The process-wide cache :func:`~wmr_adrc.planning.plan` uses by default (disk: the user cache directory).
@@ -194,8 +216,7 @@ def structure(problem: PlanningProblem, options: PlannerOptions, per: int) -> tu
     """What fixes the NLP's shape; everything else is a parameter."""
     flags = (problem.max_speed is not None, problem.max_angular_rate is not None, problem.max_wheel_speed is not None)
     n_near = min(len(problem.obstacles), options.obstacles_per_point)
-    return (options.degree, options.intervals, options.cost, options.n_quadrature, n_near, flags, per,
-            options.max_iter)  # fmt: skip
+    return (options.degree, options.intervals, options.cost, options.n_quadrature, n_near, flags, per, options.max_iter)
 
 
 def build(key: tuple) -> Nlp:
@@ -337,5 +358,3 @@ def solve_once(solver, args: dict) -> tuple[dict, bool, str, int]:
     status = st.get("return_status", "unknown")
     ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
     return sol, ok, status, int(st.get("iter_count", 0))
-
-

@@ -143,8 +143,12 @@ def plan(
         cap = min(_speed_cap(pose[0], pose[1], pose[2], sign, T / d, room), problem.max_speed or inf)
         lo, hi = (s, s) if s is not None else (problem.min_speed, cap)
         if hi < lo:
-            _refuse(problem, f"infeasible: the {label} heading leaves the room at once (the {label} speed "
-                    f"must be <= {max(cap, 0.0):.3g} m/s to keep the spline in the room)", t_start)  # fmt: skip
+            _refuse(
+                problem,
+                f"infeasible: the {label} heading leaves the room at once (the {label} speed "
+                f"must be <= {max(cap, 0.0):.3g} m/s to keep the spline in the room)",
+                t_start,
+            )
         lbx = np.append(lbx, lo)
         ubx = np.append(ubx, hi)
 
@@ -178,7 +182,7 @@ def plan(
     best, first_fail, tried = None, None, []
     iterations = rounds = 0
     built_any = loaded_any = False
-    screened = []
+    screened: list = []
     for cand in cands:
         bound = _estimate(problem, options, cand)
         entry = {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
@@ -207,14 +211,23 @@ def plan(
             built_any |= att.built
             loaded_any |= att.loaded
         cost = att.rep_kw.get("cost", float("nan"))
-        tried.append({**entry, "status": att.status, "cost": cost, "first_cost": first.rep_kw.get("cost"),
-                      "rounds": att.rounds, "sides": att.sides})  # fmt: skip
+        tried.append(
+            {
+                **entry,
+                "status": att.status,
+                "cost": cost,
+                "first_cost": first.rep_kw.get("cost"),
+                "rounds": att.rounds,
+                "sides": att.sides,
+            }
+        )
         if att.status == "solved" and (best is None or cost < best.rep_kw["cost"]):
             best = att
         elif att.status != "solved" and first_fail is None:
             first_fail = att
-    tried.sort(key=lambda e: e["length"])  # in the order of the classes' route lengths
+    tried.sort(key=lambda e: float(e["length"]))  # type: ignore[arg-type]  # in the order of the classes' route lengths
     if best is None:
+        assert first_fail is not None  # no candidate solved: the first failure is reported
         att = first_fail
         rep = PlanReport(
             status=att.status,
@@ -235,6 +248,7 @@ def plan(
         **{**best.rep_kw, "rounds": rounds, "iterations": iterations},
     )
     ref = best.ref
+    assert ref is not None
     ref.report, ref.problem = rep, problem
     return ref
 
@@ -288,7 +302,7 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
     per = options.collocation_per_interval + 1
     slots = place_slots(tau, nint, per)
     iterations, rounds, built_any, loaded_any = 0, 0, False, False
-    lam = None
+    lam: tuple | None = None
     rep_kw: dict = {"initial_cost": initial_cost, "initial_guess": guess}
     while True:
         rounds += 1
@@ -298,7 +312,7 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
         p = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, assemble(z, problem, knots_tau, k))
         args = {"x0": z, "p": p, "lbx": lbx, "ubx": ubx, "lbg": nlp.g_lo, "ubg": np.inf}
         warm = lam is not None and lam[1].size == nlp.n_g
-        if warm:
+        if lam is not None and warm:
             args["lam_x0"], args["lam_g0"] = lam
         sol, ok, status, its = solve_once(nlp.warm_solver if warm else nlp.solver, args)
         iterations += its
@@ -314,8 +328,18 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
         if not ok:
             kind = "infeasible" if "Infeasible" in status else "failed"
             rep_kw.update(solver_status=status, collocation_points=int(slots[1].sum()))
-            return _Descent(kind, None, rep_kw, iterations, rounds, built_any, loaded_any, f"IPOPT: {status}",
-                            f"planning failed: IPOPT returned {status} in round {rounds}", cand=cand)  # fmt: skip
+            return _Descent(
+                kind,
+                None,
+                rep_kw,
+                iterations,
+                rounds,
+                built_any,
+                loaded_any,
+                f"IPOPT: {status}",
+                f"planning failed: IPOPT returned {status} in round {rounds}",
+                cand=cand,
+            )
         z = np.asarray(sol["x"]).ravel()
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         c = assemble(z, problem, knots_tau, k)
@@ -327,12 +351,20 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
             chk["limits"]["worst_violation"] <= options.limit_tolerance
         )
         rep_kw = dict(
-            solver_status=status, collocation_points=int(slots[1].sum()),
-            cost=spline_cost(ref, options), initial_cost=initial_cost, initial_guess=guess, start_speed=s0,
-            goal_speed=s1, obstacles=chk["obstacles"], worst_penetration=chk["worst_penetration"],
-            worst_room_violation=chk["worst_room_violation"], limits=chk["limits"],
-            boundary_error=chk["boundary_error"], check_step=options.check_step,
-        )  # fmt: skip
+            solver_status=status,
+            collocation_points=int(slots[1].sum()),
+            cost=spline_cost(ref, options),
+            initial_cost=initial_cost,
+            initial_guess=guess,
+            start_speed=s0,
+            goal_speed=s1,
+            obstacles=chk["obstacles"],
+            worst_penetration=chk["worst_penetration"],
+            worst_room_violation=chk["worst_room_violation"],
+            limits=chk["limits"],
+            boundary_error=chk["boundary_error"],
+            check_step=options.check_step,
+        )
         if done or rounds >= max_rounds or new.size == 0:
             break
         grown = place_slots(new / T, nint, per, slots)
@@ -347,12 +379,19 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
     if ok:
         return _Descent("solved", ref, rep_kw, iterations, rounds, built_any, loaded_any, sides=side, cand=cand)
     return _Descent(
-        "unverified", ref, rep_kw, iterations, rounds, built_any, loaded_any, "tolerances not met",
+        "unverified",
+        ref,
+        rep_kw,
+        iterations,
+        rounds,
+        built_any,
+        loaded_any,
+        "tolerances not met",
         f"planning failed: after {rounds} rounds the worst penetration is {rep_kw['worst_penetration']:.3g} m "
         f"and the worst limit violation {rep_kw['limits'].get('worst_violation', float('nan')):.3g}",
         side,
         cand,
-    )  # fmt: skip
+    )
 
 
 def _speed_cap(x: float, y: float, theta: float, sign: float, scale: float, room: Room | None) -> float:
@@ -371,5 +410,3 @@ def _speed_cap(x: float, y: float, theta: float, sign: float, scale: float, room
         elif step < -1e-12:
             cap = min(cap, (lo - pos) / step)
     return cap
-
-

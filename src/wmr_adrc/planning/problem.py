@@ -338,5 +338,3 @@ def paper_problem(start_speed=None, goal_speed=None, **overrides) -> PlanningPro
     )
     kw.update(overrides)
     return PlanningProblem(**kw)
-
-

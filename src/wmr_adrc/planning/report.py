@@ -86,5 +86,3 @@ class PlanReport:
     def to_dict(self) -> dict:
         """Plain dict (JSON-ready; NaN stays NaN)."""
         return asdict(self)
-
-

@@ -77,7 +77,7 @@ def dense_check(reference: Reference, problem: PlanningProblem, step: float) -> 
         vel = e[1, :, j]
         s = float(np.hypot(*vel)) if spd is None else spd
         errs += [abs(vel[0] - s * math.cos(pose[2])), abs(vel[1] - s * math.sin(pose[2]))]
-    return {  # fmt: skip
+    return {
         "obstacles": obs,
         "worst_penetration": max([o["penetration"] for o in obs], default=0.0),
         "worst_room_violation": room,
@@ -99,5 +99,3 @@ def spline_cost(reference: BSplineReference, options: PlannerOptions | None = No
         w = (d[1, 0] * d[2, 1] - d[2, 0] * d[1, 1]) / v2
         f = v2 + options.turn_weight * w * w
     return float(np.sum(wt * f))
-
-

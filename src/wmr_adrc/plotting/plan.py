@@ -9,6 +9,8 @@ import pathlib
 
 import numpy as np
 
+from wmr_adrc.plotting.canvas import figure
+
 
 def draw_room_and_obstacles(ax, problem) -> None:
     """Draw the room limits, the obstacles and their clearance margins of a planning problem."""
@@ -29,8 +31,11 @@ def draw_room_and_obstacles(ax, problem) -> None:
             w, h = o.xmax - o.xmin, o.ymax - o.ymin
             ax.add_patch(Rectangle((o.xmin, o.ymin), w, h, color="0.55", label=label))
             if c > 0:
-                ax.add_patch(FancyBboxPatch((o.xmin, o.ymin), w, h, boxstyle=f"round,pad={c}", fill=False,
-                                            ls="--", color="0.4", label=lab2))  # fmt: skip
+                ax.add_patch(
+                    FancyBboxPatch(
+                        (o.xmin, o.ymin), w, h, boxstyle=f"round,pad={c}", fill=False, ls="--", color="0.4", label=lab2
+                    )
+                )
         ax.annotate(o.name, o.center, ha="center", va="center", fontsize=8)
 
 
@@ -54,23 +59,22 @@ def plot_plan(reference, problem, report=None, path=None, step: float = 0.01):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     t = np.linspace(0.0, problem.duration, int(round(problem.duration / step)) + 1)
     xy = reference(t)
     st = reference.flat_state(t)
-    fig = plt.figure(figsize=(11, 6), layout="constrained")
+    fig = figure((11, 6))
     gs = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0))
     ax = fig.add_subplot(gs[:, 0])
     draw_room_and_obstacles(ax, problem)
     ax.plot(xy[0], xy[1], color="C0", lw=2, label="reference")
     for pose, name, col in ((problem.start, "start", "C2"), (problem.goal, "goal", "C3")):
         ax.plot(pose[0], pose[1], "o", color=col)
-        ax.annotate("", xy=(pose[0] + 0.4 * np.cos(pose[2]), pose[1] + 0.4 * np.sin(pose[2])), xytext=pose[:2],
-                    arrowprops={"arrowstyle": "->", "color": col, "lw": 2})  # fmt: skip
+        ax.annotate(
+            "",
+            xy=(pose[0] + 0.4 * np.cos(pose[2]), pose[1] + 0.4 * np.sin(pose[2])),
+            xytext=pose[:2],
+            arrowprops={"arrowstyle": "->", "color": col, "lw": 2},
+        )
         ax.annotate(name, pose[:2], textcoords="offset points", xytext=(6, -12), color=col)
     ax.set_aspect("equal")
     ax.autoscale_view()
@@ -108,5 +112,4 @@ def plot_plan(reference, problem, report=None, path=None, step: float = 0.01):
         path = pathlib.Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=110)
-        plt.close(fig)
     return fig

@@ -28,12 +28,31 @@ from wmr_adrc.validation import number
 __all__ = ["problem_from_config", "reference_from_config"]
 
 _OPTIMAL_KEYS = {
-    "kind", "start", "goal", "duration", "start_speed", "goal_speed", "min_speed", "max_speed",
-    "max_angular_rate", "max_wheel_speed", "room", "clearance", "obstacles", "degree", "intervals", "cost",
-    "turn_weight", "collocation_per_interval", "max_rounds", "file",
-}  # fmt: skip
-_OBSTACLE_KEYS = {"circle": {"kind", "name", "center", "radius"},
-                  "rectangle": {"kind", "name", "xmin", "xmax", "ymin", "ymax"}}  # fmt: skip
+    "kind",
+    "start",
+    "goal",
+    "duration",
+    "start_speed",
+    "goal_speed",
+    "min_speed",
+    "max_speed",
+    "max_angular_rate",
+    "max_wheel_speed",
+    "room",
+    "clearance",
+    "obstacles",
+    "degree",
+    "intervals",
+    "cost",
+    "turn_weight",
+    "collocation_per_interval",
+    "max_rounds",
+    "file",
+}
+_OBSTACLE_KEYS = {
+    "circle": {"kind", "name", "center", "radius"},
+    "rectangle": {"kind", "name", "xmin", "xmax", "ymin", "ymax"},
+}
 
 
 def _pose(section: dict, key: str):
@@ -49,7 +68,7 @@ def _obstacles(raw) -> tuple:
         return PAPER_OBSTACLES
     if not isinstance(raw, list):
         raise ConfigError(f'reference.obstacles: must be a list of tables or "paper", got {raw!r}')
-    out = []
+    out: list = []
     for i, ob in enumerate(raw):
         where = f"reference.obstacles[{i}]"
         if not isinstance(ob, dict):
@@ -115,14 +134,15 @@ def problem_from_config(section: dict, duration: float, robot=None) -> tuple[Pla
             raise ConfigError(f"reference.room: must be [xmin, xmax, ymin, ymax], got {room!r}")
         kw["room"] = Room(*(number("reference.room", v) for v in room))
     kw["obstacles"] = _obstacles(section.get("obstacles", []))
-    opt_kw = {k: section[k] for k in ("degree", "intervals", "cost", "turn_weight", "collocation_per_interval",
-                                      "max_rounds") if k in section}  # fmt: skip
+    opt_kw = {
+        k: section[k]
+        for k in ("degree", "intervals", "cost", "turn_weight", "collocation_per_interval", "max_rounds")
+        if k in section
+    }
     return PlanningProblem(**kw), PlannerOptions(**opt_kw)
 
 
-def reference_from_config(
-    section: dict, duration: float, base_dir: pathlib.Path, robot=None
-) -> BSplineReference:
+def reference_from_config(section: dict, duration: float, base_dir: pathlib.Path, robot=None) -> BSplineReference:
     """The reference of a ``[reference]`` table with ``kind = "optimal"`` or ``kind = "spline"``.
 
     ``kind = "spline"``: only ``file`` (path to a JSON spline written by the planner or

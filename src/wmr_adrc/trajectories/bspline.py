@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import BSpline
@@ -84,8 +85,8 @@ class BSplineReference(Reference):
     3.0
     """
 
-    report = None
-    problem = None
+    report: Any = None  # the planner's PlanReport, when planned
+    problem: Any = None  # the PlanningProblem it was planned for
 
     def __init__(self, knots, coefficients, degree: int, duration: float | None = None):
         t = np.asarray(knots, dtype=float)
