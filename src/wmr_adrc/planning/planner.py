@@ -143,12 +143,14 @@ def plan(
         cap = min(_speed_cap(pose[0], pose[1], pose[2], sign, T / d, room), problem.max_speed or inf)
         lo, hi = (s, s) if s is not None else (problem.min_speed, cap)
         if hi < lo:
-            _refuse(
-                problem,
-                f"infeasible: the {label} heading leaves the room at once (the {label} speed "
-                f"must be <= {max(cap, 0.0):.3g} m/s to keep the spline in the room)",
-                t_start,
+            why = (
+                f"the {label} heading points out of the room at the {label} pose: no {label} speed keeps the "
+                f"spline in the room"
+                if cap <= 0.0
+                else f"the {label} speed must be <= {cap:.3g} m/s to keep the spline in the room, below the "
+                f"{'given' if s is not None else 'minimum'} {lo:.3g} m/s"
             )
+            _refuse(problem, f"infeasible: {why}", t_start)
         lbx = np.append(lbx, lo)
         ubx = np.append(ubx, hi)
 
