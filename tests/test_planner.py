@@ -194,9 +194,10 @@ def test_obstacle_covering_goal_is_infeasible():
 
 def test_heading_out_of_the_room_is_infeasible():
     problem = paper_problem(start=(0.0, 0.0, math.radians(-135.0)))
-    with pytest.raises(PlanningError, match="leaves the room") as err:
+    with pytest.raises(PlanningError, match="heading points out of the room") as err:
         plan(problem)
     assert err.value.report["status"] == "infeasible"
+    assert "-0" not in str(err.value)  # it read "the start speed must be <= -0 m/s" (issue 11)
 
 
 def test_wall_of_obstacles_is_infeasible():
@@ -480,18 +481,3 @@ def test_route_classes_match_multistart(cluster_plans):
             pass
     assert len(costs) >= 2
     assert best.report.cost <= min(costs) * (1 + 1e-3)
-
-
-def test_a_start_heading_out_of_the_room_is_refused_in_words():
-    # issue 11: the refusal read "the start speed must be <= -0 m/s"
-    import dataclasses
-    import math
-
-    from wmr_adrc.errors import PlanningError
-    from wmr_adrc.planning import plan
-    from wmr_adrc.planning.problem import paper_problem
-
-    p = dataclasses.replace(paper_problem(), start=(0.0, 0.0, math.radians(-135)))
-    with pytest.raises(PlanningError, match=r"^infeasible: the start heading points out of the room") as exc:
-        plan(p)
-    assert "-0" not in str(exc.value)
