@@ -194,9 +194,10 @@ def test_obstacle_covering_goal_is_infeasible():
 
 def test_heading_out_of_the_room_is_infeasible():
     problem = paper_problem(start=(0.0, 0.0, math.radians(-135.0)))
-    with pytest.raises(PlanningError, match="leaves the room") as err:
+    with pytest.raises(PlanningError, match="heading points out of the room") as err:
         plan(problem)
     assert err.value.report["status"] == "infeasible"
+    assert "-0" not in str(err.value)  # it read "the start speed must be <= -0 m/s" (issue 11)
 
 
 def test_wall_of_obstacles_is_infeasible():
@@ -264,8 +265,9 @@ def test_acceleration_cost():
 
 def test_no_room_no_obstacles_is_straight():
     """Aligned poses, equal given speeds: the minimum of int x''^2 + y''^2 is the straight line at constant speed."""
-    problem = PlanningProblem(start=(0, 0, 0), goal=(5, 0, 0), duration=10, start_speed=0.5, goal_speed=0.5,
-                              obstacles=(), room=None)  # fmt: skip
+    problem = PlanningProblem(
+        start=(0, 0, 0), goal=(5, 0, 0), duration=10, start_speed=0.5, goal_speed=0.5, obstacles=(), room=None
+    )
     res = plan(problem, PlannerOptions(cost="acceleration"))
     t = np.linspace(0, 10, 101)
     d = res.derivatives(t, 2)
