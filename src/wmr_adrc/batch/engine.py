@@ -207,6 +207,9 @@ def _record_run(var, c: int, decimate: int) -> dict:
 
 
 # ------------------------------------------------------------------ one chunk
+#: per-process cache of one study's random draws (Monte Carlo samples), keyed by the study's
+#: fingerprint; it holds the last study only (a new study clears it). Threads of one process
+#: share it; a race computes the same draws twice, never different ones.
 _DRAWS: dict = {}
 
 
@@ -401,6 +404,10 @@ def read_results(out: str | Path) -> pa.Table:
 
 
 # ------------------------------------------------------------------ engines
+#: per-worker-process cache of VariantBuilders on a Dask cluster, keyed by (study fingerprint,
+#: thread): a builder keeps the study's shared references, observers and tables between the
+#: chunks a worker runs; at most 8 are kept (oldest dropped), since a long-lived cluster
+#: serves many studies.
 _BUILDERS: dict = {}
 
 

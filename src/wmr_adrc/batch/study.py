@@ -112,6 +112,9 @@ REFERENCE_KEYS = ("reference", "duration", "sample_time")
 
 #: building references (the CasADi planner is not thread-safe) happens one at a time
 BUILD_LOCK = threading.RLock()
+#: per-process cache of validated base scenarios (see :func:`base_scenario`), keyed by the
+#: base dict, its directory and, for a reference built in code, the scenario object; at most
+#: 8 are kept (oldest dropped); guarded by BUILD_LOCK.
 _BASES: dict = {}
 
 
