@@ -14,7 +14,7 @@ from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.engine import PhysicsModel
 from wmr_adrc.settings.physics import Physics, check_physics_plant
-from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_trajectory
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_series
 from wmr_adrc.simulation.setup import (
     InitialCondition,
     controller_params,
@@ -130,20 +130,9 @@ def physics_metrics(series: dict, scenario, controller: str, diverged: bool, t_f
         out.update({k: None for k in keys})
         out.update(slip_ratio_rms=None, slip_ratio_max=None)
         return out
-    s, fb = series, controller == "fbadrc"
-    out = metrics_from_trajectory(
-        s["t"],
-        np.vstack([s["x"], s["y"]]),
-        np.vstack([s["x_ref"], s["y_ref"]]),
-        after=scenario.metrics.after,
-        sample_time=scenario.sample_time,
-        inputs=np.vstack([s["u1"], s["u2"]]),
-        commands=np.vstack([s["v"], s["w"]]),
-        wheel_speeds=np.vstack([s["omega_r"], s["omega_l"]]),
-        saturated=s["saturated"],
-        tau=np.vstack([s["tau_x"], s["tau_y"]]) if fb else None,
-        tau_hat=np.vstack([s["tau_hat_x"], s["tau_hat_y"]]) if fb else None,
-    )
+    s = series  # the simulator's named columns: the same metrics, by the one implementation
+    out = {"status": "ok", "t_fail": None}
+    out.update(metrics_from_series(s, scenario.sample_time, scenario.metrics.after, controller))
     sr = np.concatenate([s["slip_ratio_r"], s["slip_ratio_l"]])
     out["slip_ratio_rms"] = float(np.sqrt(np.mean(sr**2)))
     out["slip_ratio_max"] = float(np.max(np.abs(sr)))
