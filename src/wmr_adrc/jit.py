@@ -26,9 +26,13 @@ import sys
 import tempfile
 from collections import namedtuple
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 import numba
+import numpy as np
+
+#: A compiled kernel's argument that may be a float or an array (numba ignores the hint).
+Real: TypeAlias = float | np.ndarray
 
 _STAMP = "wmr_adrc-sources.sha1"
 _checked: set[str] = set()
@@ -92,7 +96,7 @@ def _guard(dispatcher) -> None:
         drop_stale(path, source_hash(root))
 
 
-def njit(*args, **kwargs):
+def njit(*args: Any, **kwargs: Any) -> Any:
     """``numba.njit`` with ``cache=True`` by default, guarded against stale inlined kernels."""
     kwargs.setdefault("cache", True)
 

@@ -36,7 +36,7 @@ Count = Annotated[int, Field(ge=0)]
 Numbers = Annotated[tuple[float, ...], Field(strict=False)]  # a list or tuple of (strict) floats
 
 
-def number(key: str, value, *, positive=False, nonneg=False) -> float:
+def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
     """A finite real number as float (ints and numpy scalars accepted, bools and strings refused).
 
     Raises :class:`~wmr_adrc.errors.ConfigError` naming ``key``: ``gains.v_min: must be > 0, got 0``.
@@ -67,7 +67,7 @@ def _field_type(cls, name: str):
             return tp
 
 
-def integer(key: str, value, *, minimum: int = 0) -> int:
+def integer(key: str, value: Any, *, minimum: int = 0) -> int:
     """A whole number >= ``minimum`` (bools refused), else a ConfigError naming ``key``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ConfigError(f"{key}: must be a whole number, got {value!r}")
@@ -128,7 +128,7 @@ def _message(err: Any, cls) -> str:
     return err["msg"] + got
 
 
-def config_error(exc: pydantic.ValidationError, section: str, cls) -> Exception:
+def config_error(exc: pydantic.ValidationError, section: str, cls: Any) -> Exception:
     """The first error of a pydantic ``ValidationError`` as a one-line ConfigError.
 
     A :class:`ConfigError` raised by a ``__post_init__`` (cross-field checks) is passed
@@ -200,7 +200,7 @@ def _from_table(cls, value):
     return cls(**value) if isinstance(value, dict) else value
 
 
-def check_keys(prefix: str, d: dict, allowed) -> None:
+def check_keys(prefix: str, d: dict, allowed: typing.Collection[str]) -> None:
     """Refuse a key of table ``d`` not in ``allowed``, naming it as ``prefix.key``."""
     for k in d:
         if k not in allowed:
@@ -208,7 +208,7 @@ def check_keys(prefix: str, d: dict, allowed) -> None:
             raise ConfigError(f"{where}: unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
-def table(key: str, value) -> dict:
+def table(key: str, value: Any) -> dict:
     """``value`` if it is a TOML table (dict), else a ConfigError naming ``key``."""
     if not isinstance(value, dict):
         raise ConfigError(f"{key}: must be a table, got {value!r}")

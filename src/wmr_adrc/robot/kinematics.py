@@ -13,36 +13,38 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmr_adrc.jit import njit
+from wmr_adrc.jit import Real, njit
 from wmr_adrc.robot.plant import plant_rhs
 
 
 @njit(cache=True, inline="always")
-def body_to_wheels(v, w, r, b):
+def body_to_wheels(v: Real, w: Real, r: Real, b: Real) -> tuple[Real, Real]:
     """Wheel speeds ``(w_r, w_l)`` [rad/s] from body velocities, inverse of (2)-(3)."""
     return (v + b * w) / r, (v - b * w) / r
 
 
 @njit(cache=True)
-def wheels_to_body(w_r, w_l, r, b):
+def wheels_to_body(w_r: Real, w_l: Real, r: Real, b: Real) -> tuple[Real, Real]:
     """Body velocities ``(v, w)`` from wheel speeds: (2) v = r (w_r + w_l)/2, (3) w = r (w_r - w_l)/(2b)."""
     return 0.5 * r * (w_r + w_l), 0.5 * r * (w_r - w_l) / b
 
 
 @njit(cache=True)
-def nonholonomic_residual(xdot, ydot, theta):
+def nonholonomic_residual(xdot: Real, ydot: Real, theta: Real) -> Real:
     """(4) ``xdot sin(theta) - ydot cos(theta)``: zero for rolling without slip."""
     return xdot * np.sin(theta) - ydot * np.cos(theta)
 
 
 @njit(cache=True)
-def ideal_rhs(theta, v, w):
+def ideal_rhs(theta: Real, v: Real, w: Real) -> tuple[Real, Real, Real]:
     """(1) ideal kinematics: returns ``(xdot, ydot, thetadot)``."""
     return np.cos(theta) * v, np.sin(theta) * v, w
 
 
 @njit(cache=True)
-def uncertain_velocity(theta, v, w, mu_t, mu_s, mu_w, dist_x, dist_y):
+def uncertain_velocity(
+    theta: float, v: float, w: float, mu_t: float, mu_s: float, mu_w: float, dist_x: float, dist_y: float
+) -> tuple[float, float, float]:
     """(24) with slip (25): ``(xdot, ydot, thetadot)`` of the uncertain robot.
 
     Slip velocities (25), one coefficient each as bounds (26) allow:
@@ -56,7 +58,9 @@ def uncertain_velocity(theta, v, w, mu_t, mu_s, mu_w, dist_x, dist_y):
 
 
 @njit(cache=True, inline="always")
-def flat_acceleration(theta, v, u1, u2, mu_t, mu_s, mu_w, ddist_x, ddist_y):
+def flat_acceleration(
+    theta: Real, v: Real, u1: Real, u2: Real, mu_t: Real, mu_s: Real, mu_w: Real, ddist_x: Real, ddist_y: Real
+) -> tuple[Real, Real]:
     """Actual second derivatives ``(xddot, yddot)`` of the flat outputs of (24)+(13).
 
     See :func:`flat_acceleration_cs`.
@@ -65,7 +69,9 @@ def flat_acceleration(theta, v, u1, u2, mu_t, mu_s, mu_w, ddist_x, ddist_y):
 
 
 @njit(cache=True, inline="always")
-def flat_acceleration_cs(c, s, v, u1, u2, mu_t, mu_s, mu_w, ddist_x, ddist_y):
+def flat_acceleration_cs(
+    c: Real, s: Real, v: Real, u1: Real, u2: Real, mu_t: Real, mu_s: Real, mu_w: Real, ddist_x: Real, ddist_y: Real
+) -> tuple[Real, Real]:
     """Actual second derivatives ``(xddot, yddot)`` of the flat outputs of (24)+(13).
 
     Differentiates (24) along the dynamic extension (13) (``vdot = u1``, ``w = u2``):

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmr_adrc.jit import njit
+from wmr_adrc.jit import Real, njit
 from wmr_adrc.robot.signals import signal_value
 
 
 @njit(cache=True, inline="always")
-def plant_rhs(c, s, v, u1, u2, mu_t, mu_s, mu_w, dx, dy):
+def plant_rhs(
+    c: Real, s: Real, v: Real, u1: Real, u2: Real, mu_t: Real, mu_s: Real, mu_w: Real, dx: Real, dy: Real
+) -> tuple[Real, Real, Real, Real]:
     """(24) with slip (25) and the dynamic extension (13): ``(x', y', theta', v')``.
 
     ``c, s`` are cos, sin of theta; ``dx, dy`` the disturbances Delta_x, Delta_y [m/s].
@@ -32,7 +34,25 @@ def plant_rhs(c, s, v, u1, u2, mu_t, mu_s, mu_w, dx, dy):
 
 
 @njit(cache=True, inline="always")
-def rk4_step(x, y, th, v, c0, s0, t, h, u1, u2, mu_t, mu_s, mu_w, sigx, sigy, d0x, d0y):
+def rk4_step(
+    x: float,
+    y: float,
+    th: float,
+    v: float,
+    c0: float,
+    s0: float,
+    t: float,
+    h: float,
+    u1: float,
+    u2: float,
+    mu_t: float,
+    mu_s: float,
+    mu_w: float,
+    sigx: np.ndarray,
+    sigy: np.ndarray,
+    d0x: float,
+    d0y: float,
+) -> tuple[float, float, float, float, float, float]:
     """One classical RK4 step of (24)+(13), inputs held, disturbances from the packed signals.
 
     ``c0, s0`` are cos, sin of th and ``d0x, d0y`` the disturbances at t (the caller
@@ -54,7 +74,7 @@ ROTATE_SERIES_MAX = 0.25
 
 
 @njit(cache=True, inline="always")
-def rotate(th, c0, s0, delta):
+def rotate(th: float, c0: float, s0: float, delta: float) -> tuple[float, float]:
     """``(cos(th + delta), sin(th + delta))`` from ``c0, s0`` = cos, sin of th.
 
     An RK4 stage turns the heading by a small angle (delta = h theta'/2 or h theta'),
@@ -76,7 +96,26 @@ def rotate(th, c0, s0, delta):
 
 
 @njit(cache=True, inline="always")
-def rk4_step_dist(x, y, th, v, c0, s0, h, u1, u2, mu_t, mu_s, mu_w, d0x, d0y, dmx, dmy, d1x, d1y):
+def rk4_step_dist(
+    x: float,
+    y: float,
+    th: float,
+    v: float,
+    c0: float,
+    s0: float,
+    h: float,
+    u1: float,
+    u2: float,
+    mu_t: float,
+    mu_s: float,
+    mu_w: float,
+    d0x: float,
+    d0y: float,
+    dmx: float,
+    dmy: float,
+    d1x: float,
+    d1y: float,
+) -> tuple[float, float, float, float]:
     """One classical RK4 step of (24)+(13), inputs held. Scalars in, scalars out.
 
     ``c0, s0`` are cos, sin of th; ``d0*, dm*, d1*`` the disturbances at the step's

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.jit import layout, njit
@@ -24,14 +25,14 @@ SIN = layout("SIN", "amplitude frequency phase")
 
 
 @njit(cache=True, inline="always")
-def sinusoid(sig, k):
+def sinusoid(sig: np.ndarray, k: int) -> tuple[float, float, float]:
     """``(amplitude, frequency, phase)`` of sinusoid k of a packed signal."""
     j = len(SIG) + len(SIN) * k
     return sig[j + SIN.amplitude], sig[j + SIN.frequency], sig[j + SIN.phase]
 
 
 @njit(cache=True, inline="always")
-def signal_value(sig, t):
+def signal_value(sig: np.ndarray, t: float) -> float:
     """Value of a packed signal at time t."""
     out = sig[SIG.offset] + sig[SIG.slope] * t
     for k in range(int(sig[SIG.count])):
@@ -41,7 +42,7 @@ def signal_value(sig, t):
 
 
 @njit(cache=True, inline="always")
-def signal_rate(sig, t):
+def signal_rate(sig: np.ndarray, t: float) -> float:
     """Time derivative of a packed signal at time t."""
     out = sig[SIG.slope]
     for k in range(int(sig[SIG.count])):
@@ -72,7 +73,7 @@ DT = layout(
 
 
 @njit(cache=True, inline="always")
-def dt_stage(j):
+def dt_stage(j: int) -> int:
     """Column of substep j's mid-step sine (its end-of-step sine is the next column)."""
     return len(DT) + 2 * j
 
@@ -83,7 +84,9 @@ def dt_width(n_sub: int) -> int:
 
 
 @njit(cache=True, nogil=True)
-def fill_disturbance_table(sigx, sigy, N, n_sub, dt, T, tab):
+def fill_disturbance_table(
+    sigx: np.ndarray, sigy: np.ndarray, N: int, n_sub: int, dt: float, T: float, tab: np.ndarray
+) -> None:
     """Fill ``tab`` (float64[nx + ny, >= N, >= dt_width(n_sub)]) for the packed signals."""
     nx = int(sigx[SIG.count])
     ny = int(sigy[SIG.count])
@@ -103,7 +106,7 @@ def fill_disturbance_table(sigx, sigy, N, n_sub, dt, T, tab):
                 tab[r, k, dt_stage(j) + 1] = np.sin(f * (tj + dt) + p)
 
 
-def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np.ndarray:
+def disturbance_table(sigx: np.ndarray, sigy: np.ndarray, N: int, n_sub: int, dt: float, T: float) -> np.ndarray:
     """The disturbance table of one run (see :func:`fill_disturbance_table`)."""
     tab = np.empty((int(sigx[SIG.count]) + int(sigy[SIG.count]), int(N), dt_width(n_sub)))
     fill_disturbance_table(sigx, sigy, int(N), int(n_sub), float(dt), float(T), tab)
@@ -111,7 +114,7 @@ def disturbance_table(sigx, sigy, N: int, n_sub: int, dt: float, T: float) -> np
 
 
 @njit(cache=True, inline="always")
-def table_value(sig, tab, row0, k, col, t):
+def table_value(sig: np.ndarray, tab: np.ndarray, row0: int, k: int, col: int, t: float) -> float:
     """signal_value(sig, t) with the sines read from ``tab[row0 + i, k, col]``."""
     out = sig[SIG.offset] + sig[SIG.slope] * t
     for i in range(int(sig[SIG.count])):
@@ -121,7 +124,7 @@ def table_value(sig, tab, row0, k, col, t):
 
 
 @njit(cache=True, inline="always")
-def table_rate(sig, tab, row0, k):
+def table_rate(sig: np.ndarray, tab: np.ndarray, row0: int, k: int) -> float:
     """signal_rate(sig, t_k) with the cosines read from the table."""
     out = sig[SIG.slope]
     for i in range(int(sig[SIG.count])):
@@ -170,7 +173,7 @@ class Signal:
         """Value at times t (scalar or array)."""
         return _vec(signal_value, self.pack(), t)
 
-    def rate(self, t):
+    def rate(self, t: ArrayLike) -> np.ndarray:
         """Time derivative at times t."""
         return _vec(signal_rate, self.pack(), t)
 

@@ -12,6 +12,7 @@ import abc
 import json
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.errors import TrajectoryError
 
@@ -73,7 +74,7 @@ class Reference(abc.ABC):
     def _derivatives(self, t: np.ndarray) -> np.ndarray:
         """Return ndarray, shape (4, 2, n): [order, axis (x, y), time]."""
 
-    def derivatives(self, t, order: int = 3) -> np.ndarray:
+    def derivatives(self, t: ArrayLike, order: int = 3) -> np.ndarray:
         """Flat outputs and their derivatives.
 
         Parameters
@@ -103,7 +104,7 @@ class Reference(abc.ABC):
         """Positions, shape (2, n)."""
         return self.derivatives(t, 0)[0]
 
-    def flat_state(self, t) -> dict[str, np.ndarray]:
+    def flat_state(self, t: ArrayLike) -> dict[str, np.ndarray]:
         """Heading, speed and angular rate along the reference, by (10)-(12).
 
         Returns a dict of arrays shape (n,): ``theta`` [rad] (atan2 of (10), so the
@@ -115,7 +116,7 @@ class Reference(abc.ABC):
         d = self.derivatives(t, 2)
         return flat_to_state(d[1, 0], d[1, 1], d[2, 0], d[2, 1])
 
-    def wheel_speeds(self, t, wheel_radius: float, half_track: float) -> np.ndarray:
+    def wheel_speeds(self, t: ArrayLike, wheel_radius: float, half_track: float) -> np.ndarray:
         """Right and left wheel speeds [rad/s] along the reference, shape (2, n), by (2)-(3)."""
         from wmr_adrc.robot import body_to_wheels
 

@@ -22,6 +22,7 @@ import pathlib
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import BSpline
 
 from wmr_adrc.errors import TrajectoryError
@@ -171,7 +172,7 @@ class BSplineReference(Reference):
             raise TrajectoryError(f"spline.{missing[0]}: missing")
         return cls(data["knots"], data["coefficients"], data["degree"], data.get("duration"))
 
-    def save(self, path) -> pathlib.Path:
+    def save(self, path: str | pathlib.Path) -> pathlib.Path:
         """Write the spline as JSON to ``path``; returns the path."""
         path = pathlib.Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -179,7 +180,7 @@ class BSplineReference(Reference):
         return path
 
     @classmethod
-    def load(cls, path) -> BSplineReference:
+    def load(cls, path: str | pathlib.Path) -> BSplineReference:
         """Read a spline written by :meth:`save`."""
         path = pathlib.Path(path)
         try:
@@ -195,7 +196,9 @@ class BSplineReference(Reference):
         return f"BSplineReference(degree={self.degree}, coefficients={n}, duration={self.duration})"
 
 
-def basis_matrices(knots: np.ndarray, degree: int, tau, orders=(0, 1, 2)) -> list[np.ndarray]:
+def basis_matrices(
+    knots: np.ndarray, degree: int, tau: ArrayLike, orders: tuple[int, ...] = (0, 1, 2)
+) -> list[np.ndarray]:
     """B-spline basis and its derivatives at given points, as dense matrices.
 
     Row j of matrix m holds the m-th derivative of every basis function at ``tau[j]``,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -41,7 +42,7 @@ class Polynomial(Reference):
     defined_beyond_duration = True
 
     @classmethod
-    def line(cls, start, velocity, duration: float = 10.0) -> Polynomial:
+    def line(cls, start: tuple[float, float], velocity: tuple[float, float], duration: float = 10.0) -> Polynomial:
         """A straight line at constant velocity: ``p(t) = start + velocity t`` [m, m/s]."""
         (x0, y0), (vx, vy) = start, velocity
         return cls([x0, vx], [y0, vy], duration)
@@ -133,7 +134,9 @@ class Hermite(Polynomial):
         )
 
 
-def hermite_reference(start, goal, start_speed: float, goal_speed: float, duration: float) -> Hermite:
+def hermite_reference(
+    start: Sequence[float], goal: Sequence[float], start_speed: float, goal_speed: float, duration: float
+) -> Hermite:
     """:class:`Hermite` (former name)."""
     return Hermite(start, goal, start_speed, goal_speed, duration)
 
