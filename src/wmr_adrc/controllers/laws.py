@@ -81,13 +81,13 @@ def tracking_gains(controller_bandwidth: float, damping: float) -> tuple[float, 
 
 
 @njit(cache=True, inline="always")
-def fbtc_virtual(e, e_dot, acc_d, lam1, lam2):
+def fbtc_virtual(e: float, e_dot: float, acc_d: float, lam1: float, lam2: float) -> float:
     """(18)-(19)/(23): ``nu = alpha_d'' + lambda_2 e' + lambda_1 e``."""
     return acc_d + lam2 * e_dot + lam1 * e
 
 
 @njit(cache=True, inline="always")
-def fsmc_virtual(e, e_dot, acc_d, beta, k, boundary):
+def fsmc_virtual(e: float, e_dot: float, acc_d: float, beta: float, k: float, boundary: float) -> float:
     """(59): ``nu = alpha_d'' + beta e' + k sign(sigma)``, sigma = e' + beta e (57)-(58).
 
     With ``boundary = gamma_s > 0`` the sign is replaced by ``sigma / (|sigma| + gamma_s)``.
@@ -101,7 +101,7 @@ def fsmc_virtual(e, e_dot, acc_d, beta, k, boundary):
 
 
 @njit(cache=True, inline="always")
-def fbadrc_virtual(e_hat, e_dot_hat, acc_d, lam1, lam2, tau_hat):
+def fbadrc_virtual(e_hat: float, e_dot_hat: float, acc_d: float, lam1: float, lam2: float, tau_hat: float) -> float:
     """(45)-(46): ``nu = alpha_d'' + lambda_2 (alpha_d' - z_2) + lambda_1 (alpha_d - z_1) - z_3``."""
     return acc_d + lam2 * e_dot_hat + lam1 * e_hat - tau_hat
 
@@ -115,7 +115,7 @@ def _dot(a, ax, b, n):
 
 
 @njit(cache=True, inline="always")
-def command_within_limits(cp, v, w):
+def command_within_limits(cp: np.ndarray, v: float, w: float) -> bool:
     """The command ``(v, w)`` and its wheel speeds (2)-(3) within the magnitude limits, exactly.
 
     ``|omega_r|, |omega_l| <= max_wheel_speed`` with ``omega = (v +- b w) / r`` computed
@@ -130,7 +130,7 @@ def command_within_limits(cp, v, w):
 
 
 @njit(cache=True, inline="always")
-def step_within_limits(cp, v0, w0, v1, w1):
+def step_within_limits(cp: np.ndarray, v0: float, w0: float, v1: float, w1: float) -> bool:
     """Consecutive commands ``(v0, w0) -> (v1, w1)``: each wheel speed (2)-(3) steps by at most A T, exactly."""
     r, b = cp[CP.r], cp[CP.b]
     r0, l0 = body_to_wheels(v0, w0, r, b)
@@ -145,7 +145,9 @@ _SHRINK = (1.0e-12, 1.0e-9, 1.0e-6, 1.0e-3, 0.5, 1.0)
 
 
 @njit(cache=True, inline="always")
-def actuator_stage(cp, v, v_prev, w_prev, u1, u2):
+def actuator_stage(
+    cp: np.ndarray, v: float, v_prev: float, w_prev: float, u1: float, u2: float
+) -> tuple[float, float, float]:
     """The one actuator stage of every controller: limit the requested ``(u1, u2)``.
 
     What is sent: at sample k the command ``(v_k, w_k)`` with ``v_k`` the speed at the
@@ -220,7 +222,20 @@ def actuator_stage(cp, v, v_prev, w_prev, u1, u2):
 
 
 @njit(cache=True, inline="always")
-def controller_step(cp, cs, mx, my, mth, ref, v_prev, w_prev, obs, zh, work, out):
+def controller_step(
+    cp: np.ndarray,
+    cs: np.ndarray,
+    mx: float,
+    my: float,
+    mth: float,
+    ref: np.ndarray,
+    v_prev: float,
+    w_prev: float,
+    obs: tuple[np.ndarray, ...],
+    zh: np.ndarray,
+    work: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """One controller sample: measurement -> (u1, u2), state update. Returns nothing.
 
     :func:`controller_step_cs` with the measured heading's cos and sin computed here.
@@ -229,7 +244,21 @@ def controller_step(cp, cs, mx, my, mth, ref, v_prev, w_prev, obs, zh, work, out
 
 
 @njit(cache=True, inline="always")
-def controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out):
+def controller_step_cs(
+    cp: np.ndarray,
+    cs: np.ndarray,
+    mx: float,
+    my: float,
+    c: float,
+    s: float,
+    ref: np.ndarray,
+    v_prev: float,
+    w_prev: float,
+    obs: tuple[np.ndarray, ...],
+    zh: np.ndarray,
+    work: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """One controller sample from the measured position and ``c, s`` = cos, sin of the measured heading.
 
     Parameters

@@ -14,14 +14,15 @@ floor ``v_min`` on |v| (see :func:`decouple`), so the command stays bounded.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from wmr_adrc.jit import njit
+from wmr_adrc.jit import Real, njit
 
 #: Regularisation modes of :func:`decouple` (the ``gains.singularity`` key).
 SINGULARITY_MODES = {"floor": 0, "damped": 1}
 
 
-def flat_to_state(xd, yd, xdd, ydd):
+def flat_to_state(xd: ArrayLike, yd: ArrayLike, xdd: ArrayLike, ydd: ArrayLike) -> dict[str, np.ndarray]:
     """State and input from flat-output derivatives, (10)-(12) and (13).
 
     Parameters
@@ -45,7 +46,7 @@ def flat_to_state(xd, yd, xdd, ydd):
     return {"theta": theta, "v": v, "w": w, "dv": dv}
 
 
-def speed_and_turn_rate(xd, yd, xdd, ydd):
+def speed_and_turn_rate(xd: ArrayLike, yd: ArrayLike, xdd: ArrayLike, ydd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Speed v (11) and turn rate w (12) from the flat outputs' derivatives: ``(v, w)``.
 
     The one implementation of (11)-(12) (the reference's flat state, the planner's
@@ -58,7 +59,7 @@ def speed_and_turn_rate(xd, yd, xdd, ydd):
     return v, w
 
 
-def state_to_flat(theta, v, w, dv):
+def state_to_flat(theta: Real, v: Real, w: Real, dv: Real) -> tuple[Real, Real, Real, Real]:
     """Flat-output derivatives from state and inputs (inverse of :func:`flat_to_state`).
 
     Returns ``(xd, yd, xdd, ydd)`` from (1) and (14): ``xd = v cos(theta)``,
@@ -69,7 +70,7 @@ def state_to_flat(theta, v, w, dv):
     return v * c, v * s, dv * c - v * w * s, dv * s + v * w * c
 
 
-def decoupling_matrix(theta, v):
+def decoupling_matrix(theta: ArrayLike, v: ArrayLike) -> np.ndarray:
     """B_r (15), shape (2, 2) (or (..., 2, 2) for array input)."""
     theta, v = np.broadcast_arrays(np.asarray(theta, float), np.asarray(v, float))
     c, s = np.cos(theta), np.sin(theta)
@@ -77,7 +78,7 @@ def decoupling_matrix(theta, v):
 
 
 @njit(cache=True, inline="always")
-def regularised_speed(v, v_min):
+def regularised_speed(v: float, v_min: float) -> float:
     """``sign(v) max(|v|, v_min)`` with sign(0) = +1: the floor on |v| used in B_r^-1."""
     if v >= 0.0:
         return v if v > v_min else v_min
@@ -85,7 +86,7 @@ def regularised_speed(v, v_min):
 
 
 @njit(cache=True, inline="always")
-def decouple_cs(c, s, v, nu1, nu2, v_min, mode):
+def decouple_cs(c: float, s: float, v: float, nu1: float, nu2: float, v_min: float, mode: int) -> tuple[float, float]:
     """:func:`decouple` with ``c = cos(theta)``, ``s = sin(theta)`` already computed."""
     u1 = c * nu1 + s * nu2
     q = -s * nu1 + c * nu2
@@ -97,7 +98,7 @@ def decouple_cs(c, s, v, nu1, nu2, v_min, mode):
 
 
 @njit(cache=True, inline="always")
-def decouple(theta, v, nu1, nu2, v_min, mode):
+def decouple(theta: float, v: float, nu1: float, nu2: float, v_min: float, mode: int) -> tuple[float, float]:
     """``u = B_r^-1 nu`` (16) with the singularity regularised; returns ``(u1, u2)``.
 
     ``B_r^-1 = [[cos, sin], [-sin / v, cos / v]]``. The second row divides by v:
@@ -114,18 +115,18 @@ def decouple(theta, v, nu1, nu2, v_min, mode):
 
 
 @njit(cache=True, inline="always")
-def apply_decoupling_cs(c, s, v, u1, u2):
+def apply_decoupling_cs(c: Real, s: Real, v: Real, u1: Real, u2: Real) -> tuple[Real, Real]:
     """:func:`apply_decoupling` with ``c = cos(theta)``, ``s = sin(theta)`` given."""
     return c * u1 - v * s * u2, s * u1 + v * c * u2
 
 
 @njit(cache=True, inline="always")
-def apply_decoupling(theta, v, u1, u2):
+def apply_decoupling(theta: Real, v: Real, u1: Real, u2: Real) -> tuple[Real, Real]:
     """``nu = B_r u`` (14): the flat accelerations an input u produces in the nominal model."""
     return apply_decoupling_cs(np.cos(theta), np.sin(theta), v, u1, u2)
 
 
-def decoupling_inverse(theta, v, v_min: float = 0.0, mode: str = "floor"):
+def decoupling_inverse(theta: float, v: float, v_min: float = 0.0, mode: str = "floor") -> np.ndarray:
     """Regularised B_r^-1 as a matrix, shape (2, 2) (scalar theta, v).
 
     With ``v_min = 0`` and ``v != 0`` this is the exact inverse of (15).

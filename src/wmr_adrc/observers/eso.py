@@ -51,8 +51,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from wmr_adrc.errors import ConfigError
@@ -62,7 +64,14 @@ from wmr_adrc.validation import number
 OBSERVER_FORMS = ("current", "predictive", "euler")
 
 
-def chain_matrices(n: int = 3):
+class HasOrder(Protocol):
+    """What :func:`initial_state` reads of an observer: its number of states."""
+
+    @property
+    def order(self) -> int: ...
+
+
+def chain_matrices(n: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A, B, C)`` of (36) for an n-state extended integrator chain (n = 3 is the paper's)."""
     if n < 3:
         raise ConfigError(
@@ -82,7 +91,7 @@ def continuous_gains(bandwidth: float, n: int = 3) -> np.ndarray:
     return np.array([math.comb(n, i + 1) * bandwidth ** (i + 1) for i in range(n)], dtype=float)
 
 
-def zoh_model(T: float, n: int = 3):
+def zoh_model(T: float, n: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation ``(Ad, Bd)`` of the chain (36) with period T."""
     A, B, _ = chain_matrices(n)
     M = np.zeros((n + 1, n + 1))
@@ -102,7 +111,7 @@ def half_gain_poles(bandwidth: float, n: int = 3) -> np.ndarray:
     return bandwidth / (np.exp(1j * phi) - 1.0)
 
 
-def ackermann_gain(Ad: np.ndarray, H: np.ndarray, poles, unobservable: str | None = None) -> np.ndarray:
+def ackermann_gain(Ad: np.ndarray, H: np.ndarray, poles: ArrayLike, unobservable: str | None = None) -> np.ndarray:
     """Ackermann's formula: the gain L with ``eig(Ad - L H)`` at ``poles`` (complex, conjugate pairs).
 
     The one observer-gain design of the package (this module's chain and the internal-model
@@ -261,7 +270,7 @@ def design_eso(
     return DiscreteObserver(I.copy(), np.zeros(n), Phi, Bd, Lg, tau_out, form, float(bandwidth), T, Lg)
 
 
-def initial_state(obs, position: float, velocity: float) -> np.ndarray:
+def initial_state(obs: HasOrder, position: float, velocity: float) -> np.ndarray:
     """Initial observer state: measured position, nominal velocity, zero disturbance.
 
     ``obs``: anything with the observer's ``order`` (a :class:`DiscreteObserver`, or the
@@ -278,7 +287,9 @@ def initial_state(obs, position: float, velocity: float) -> np.ndarray:
 
 # ----------------------------------------------------------------- compiled recursion
 @njit(cache=True, inline="always")
-def observer_estimate(P, q, ax, z, off, y, out):
+def observer_estimate(
+    P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray
+) -> None:
     """``out = P[ax] z + q[ax] y`` with ``z = state[off : off + n]``: the estimate at this sample.
 
     ``P``, ``q`` are stacked per channel (axis 0); indexing in place avoids array views
@@ -288,7 +299,9 @@ def observer_estimate(P, q, ax, z, off, y, out):
 
 
 @njit(cache=True, inline="always")
-def observer_estimate_n(P, q, ax, z, off, y, out, n):
+def observer_estimate_n(
+    P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray, n: int
+) -> None:
     """:func:`observer_estimate` for n states; a literal n (the paper's 3) lets the compiler unroll it."""
     for i in range(n):
         acc = q[ax, i] * y
@@ -298,13 +311,34 @@ def observer_estimate_n(P, q, ax, z, off, y, out, n):
 
 
 @njit(cache=True, inline="always")
-def observer_update(Phi, g_nu, g_y, ax, z, off, nu, y, work):
+def observer_update(
+    Phi: np.ndarray,
+    g_nu: np.ndarray,
+    g_y: np.ndarray,
+    ax: int,
+    z: np.ndarray,
+    off: int,
+    nu: float,
+    y: float,
+    work: np.ndarray,
+) -> None:
     """``z <- Phi[ax] z + g_nu[ax] nu + g_y[ax] y`` in place on ``z[off : off + n]``, n = len(work)."""
     observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, work.shape[0])
 
 
 @njit(cache=True, inline="always")
-def observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, n):
+def observer_update_n(
+    Phi: np.ndarray,
+    g_nu: np.ndarray,
+    g_y: np.ndarray,
+    ax: int,
+    z: np.ndarray,
+    off: int,
+    nu: float,
+    y: float,
+    work: np.ndarray,
+    n: int,
+) -> None:
     """:func:`observer_update` for n states; a literal n lets the compiler unroll it."""
     for i in range(n):
         acc = g_nu[ax, i] * nu + g_y[ax, i] * y

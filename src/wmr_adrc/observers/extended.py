@@ -39,6 +39,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 from scipy.linalg import expm
@@ -56,7 +58,7 @@ _UNOBSERVABLE = (
 OBSERVER_KINDS = ("leso", "gpi", "resonant")
 
 
-def disturbance_polynomial(degree: int = 0, frequencies=()) -> np.ndarray:
+def disturbance_polynomial(degree: int = 0, frequencies: Sequence[float] = ()) -> np.ndarray:
     """Monic ``p_d(s) = s^(degree+1) prod_k (s^2 + w_k^2)``, coefficients in descending powers.
 
     Parameters
@@ -66,14 +68,16 @@ def disturbance_polynomial(degree: int = 0, frequencies=()) -> np.ndarray:
     frequencies : sequence of float
         Resonant frequencies w_k [rad/s] (> 0, distinct).
     """
-    p = np.zeros(degree + 2)
+    p: np.ndarray = np.zeros(degree + 2)
     p[0] = 1.0  # s^(degree+1)
     for w in frequencies:
         p = np.polymul(p, [1.0, 0.0, w * w])
     return p
 
 
-def internal_model_matrices(degree: int = 0, frequencies=()):
+def internal_model_matrices(
+    degree: int = 0, frequencies: Sequence[float] = ()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Continuous model ``(A, B, C, tau_out)`` of a flat channel with the disturbance model.
 
     Returns
@@ -112,7 +116,7 @@ def _scaled_zoh(degree: int, frequencies, T: float):
 
 
 def design_internal_model(
-    bandwidth: float, sample_time: float, form: str = "current", degree: int = 0, frequencies=()
+    bandwidth: float, sample_time: float, form: str = "current", degree: int = 0, frequencies: Sequence[float] = ()
 ) -> DiscreteObserver:
     """Sampled internal-model ESO: exact ZOH of the model, all poles at exp(-w_o T).
 
@@ -167,7 +171,7 @@ def design_observer(
     sample_time: float,
     form: str = "current",
     degree: int = 0,
-    frequencies=(),
+    frequencies: Sequence[float] = (),
     half_gain: bool = False,
 ) -> DiscreteObserver:
     """The observer of ``[observer] kind``: the paper's LESO, a GPI observer or a resonant ESO.
@@ -217,7 +221,22 @@ def _designed(kind, bandwidth, sample_time, form, degree, frequency, half_gain) 
     return obs
 
 
-def observer_for(spec, bandwidth: float, sample_time: float) -> DiscreteObserver:
+class ObserverSpecLike(Protocol):
+    """What :func:`observer_for` reads of a scenario's ``[observer]`` section (settings sit above this layer)."""
+
+    @property
+    def kind(self) -> str: ...
+    @property
+    def form(self) -> str: ...
+    @property
+    def degree(self) -> int | None: ...  # None: the kind's default, filled in on construction
+    @property
+    def frequency(self) -> Sequence[float]: ...
+    @property
+    def half_gain(self) -> bool: ...
+
+
+def observer_for(spec: ObserverSpecLike, bandwidth: float, sample_time: float) -> DiscreteObserver:
     """The observer of a scenario's :class:`~wmr_adrc.scenario.config.ObserverSpec`.
 
     Memoised (a design takes milliseconds, a study loads 1e5 variants): the returned
