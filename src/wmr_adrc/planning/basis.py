@@ -36,7 +36,9 @@ def interval_of(tau: np.ndarray, nint: int) -> np.ndarray:
     return np.minimum((np.asarray(tau) * nint).astype(int), nint - 1)
 
 
-def place_slots(tau: np.ndarray, nint: int, per: int, old=None):
+def place_slots(
+    tau: np.ndarray, nint: int, per: int, old: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Place normalised times into per-interval collocation slots.
 
     Returns ``(slot_tau, mask)``, shape (nint, per), or None if an interval overflows.
@@ -69,7 +71,7 @@ def end_weights(knots_tau: np.ndarray, k: int) -> tuple[float, float]:
     return k / (knots_tau[k + 1] - knots_tau[1]), k / (knots_tau[-2] - knots_tau[-k - 2])
 
 
-def assemble(z: np.ndarray, problem: PlanningProblem, knots_tau, k: int) -> np.ndarray:
+def assemble(z: np.ndarray, problem: PlanningProblem, knots_tau: np.ndarray, k: int) -> np.ndarray:
     """Control points (2, n) from the NLP variables ``[c_x interior, c_y interior, s_0, s_1]``.
 
     The two first and two last control points are fixed by the boundary conditions, so

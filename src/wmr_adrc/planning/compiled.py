@@ -84,7 +84,7 @@ def _sha256(path: pathlib.Path) -> str:
     return h.hexdigest()
 
 
-def load(directory: pathlib.Path, key: tuple, options: dict, name: str = "wmr_planner"):
+def load(directory: pathlib.Path, key: tuple, options: dict, name: str = "wmr_planner") -> Any:
     """The IPOPT solver of structure ``key`` from ``directory``, or None if there is no valid library."""
     import casadi as ca
 

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.ndimage import binary_dilation
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
@@ -59,7 +60,7 @@ def _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=1e-6) -> np.n
     return out
 
 
-def collides(problem: PlanningProblem, x, y, extra: float) -> np.ndarray:
+def collides(problem: PlanningProblem, x: ArrayLike, y: ArrayLike, extra: float) -> np.ndarray:
     """Boolean mask: points closer than ``clearance + extra`` to an obstacle, or outside the room."""
     bad = np.zeros(np.shape(x), dtype=bool)
     for o in problem.obstacles:
@@ -81,7 +82,7 @@ class OccupancyGrid:
     """
 
     @staticmethod
-    def bounds(problem: PlanningProblem, a, b) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(problem: PlanningProblem, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Corners of the gridded box: the room, or the obstacles' centres and a, b widened by 1 m."""
         if problem.room is not None:
             return np.array([problem.room.xmin, problem.room.ymin]), np.array([problem.room.xmax, problem.room.ymax])
@@ -90,7 +91,7 @@ class OccupancyGrid:
         return allp.min(0) - 1.0, allp.max(0) + 1.0
 
     @classmethod
-    def spacing(cls, problem: PlanningProblem, a, b, cells: int = 90) -> float:
+    def spacing(cls, problem: PlanningProblem, a: np.ndarray, b: np.ndarray, cells: int = 90) -> float:
         """Node spacing h [m] of the grid with ``cells`` cells along its longer side."""
         lo, hi = cls.bounds(problem, a, b)
         return float(np.max(hi - lo)) / cells
@@ -119,17 +120,17 @@ class OccupancyGrid:
         self.flat_free = np.flatnonzero(self.free.ravel())
 
     @classmethod
-    def relaxed(cls, problem: PlanningProblem, a, b, cells: int = 90) -> OccupancyGrid:
+    def relaxed(cls, problem: PlanningProblem, a: np.ndarray, b: np.ndarray, cells: int = 90) -> OccupancyGrid:
         """The over-approximating grid of a problem with a room (see the class docstring)."""
         h = cls.spacing(problem, a, b, cells)
         return cls(problem, a, b, extra=-(h / math.sqrt(2.0)) - 1e-9, cells=cells)
 
-    def nearest(self, q) -> int:
+    def nearest(self, q: np.ndarray) -> int:
         """Index of the free node nearest to point q."""
         d2 = (self.gx.ravel()[self.flat_free] - q[0]) ** 2 + (self.gy.ravel()[self.flat_free] - q[1]) ** 2
         return int(self.flat_free[np.argmin(d2)])
 
-    def blocking(self, a, b) -> list[int]:
+    def blocking(self, a: np.ndarray, b: np.ndarray) -> list[int]:
         """Obstacles (indices) that border both the component of a and that of b (a, b not connected)."""
         _, labels = connected_components(self.graph, directed=False)
         la, lb = labels[self.nearest(a)], labels[self.nearest(b)]
@@ -148,7 +149,9 @@ class OccupancyGrid:
         return out
 
 
-def grid_path(problem: PlanningProblem, a: np.ndarray, b: np.ndarray, grid: OccupancyGrid | None = None):
+def grid_path(
+    problem: PlanningProblem, a: np.ndarray, b: np.ndarray, grid: OccupancyGrid | None = None
+) -> np.ndarray | None:
     """Shortest 8-connected path from a to b on an occupancy grid, shortcut; shape (m, 2) or None."""
     g = grid or OccupancyGrid(problem, a, b)
     if g.flat_free.size == 0:
@@ -216,7 +219,9 @@ def _speeds(problem: PlanningProblem, length: float) -> tuple[float, float]:
     return problem.start_speed or s, problem.goal_speed or s
 
 
-def route_guess(problem: PlanningProblem, options: PlannerOptions, knots, poly: np.ndarray):
+def route_guess(
+    problem: PlanningProblem, options: PlannerOptions, knots: np.ndarray, poly: np.ndarray
+) -> tuple[np.ndarray, float, float]:
     """Spline (control points (2, n), s0, s1) along a polyline (m, 2) at constant speed, meeting the boundary."""
     T = problem.duration
     seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
@@ -228,7 +233,9 @@ def route_guess(problem: PlanningProblem, options: PlannerOptions, knots, poly: 
     return _boundary_fit(knots, options.degree, T, tau_s, pts, problem, s0, s1, smooth=1e-5), s0, s1
 
 
-def candidate_guesses(problem: PlanningProblem, options: PlannerOptions, knots, routes: int | None = None) -> list:
+def candidate_guesses(
+    problem: PlanningProblem, options: PlannerOptions, knots: np.ndarray, routes: int | None = None
+) -> list:
     """First guesses of distinct route classes, the old single guess first.
 
     1) the cubic Hermite between the poses if it is collision-free; 2) the shortest grid
@@ -285,7 +292,7 @@ def candidate_guesses(problem: PlanningProblem, options: PlannerOptions, knots, 
 
 
 def initial_guess(
-    problem: PlanningProblem, options: PlannerOptions, knots, force_grid: bool = False
+    problem: PlanningProblem, options: PlannerOptions, knots: np.ndarray, force_grid: bool = False
 ) -> tuple[np.ndarray, float, float, str]:
     """The single first guess of the former planner: ``(control points (2, n), s0, s1, kind)``."""
     cands = candidate_guesses(problem, options, knots, routes=1)
@@ -338,7 +345,9 @@ def signature(problem: PlanningProblem, poly: np.ndarray, rays: list[int]) -> in
     return int(np.bitwise_xor.reduce(crossings(problem, poly[:-1], poly[1:], rays)))
 
 
-def class_routes(problem: PlanningProblem, a, b, rays: list[int], grid: OccupancyGrid | None = None) -> list:
+def class_routes(
+    problem: PlanningProblem, a: np.ndarray, b: np.ndarray, rays: list[int], grid: OccupancyGrid | None = None
+) -> list:
     """The shortest grid route of every class from a to b: ``[(signature, length, polyline)]``, shortest first.
 
     Dijkstra on the grid lifted to (node, crossing parities): 2^len(rays) copies of the

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.planning.basis import end_weights, gauss
 from wmr_adrc.planning.problem import CircleObstacle, PlannerOptions, PlanningProblem
@@ -40,7 +41,7 @@ __all__ = [
 
 _BIG = 1e4  # added to the constraints of unused collocation slots (makes them inactive)
 SPARE_SLOTS = 3  # spare collocation slots per knot interval, added when refinement needs them
-_WARM_OPTIONS = {
+_WARM_OPTIONS: dict[str, Any] = {
     "ipopt.warm_start_init_point": "yes",
     "ipopt.mu_init": 1e-6,
     "ipopt.warm_start_bound_push": 1e-8,
@@ -67,12 +68,12 @@ class Nlp:
     _warm: object = None
 
     @property
-    def warm_solver(self):
+    def warm_solver(self) -> Any:
         """The same NLP with IPOPT's warm-start options (made when a refinement round needs it)."""
         if self._warm is None:
             import casadi as ca
 
-            source = self.problem if self.library is None else str(self.library)
+            source: Any = self.problem if self.library is None else str(self.library)
             self._warm = ca.nlpsol("wmr_planner_warm", "ipopt", source, {**self.options, **_WARM_OPTIONS})
         return self._warm
 
@@ -315,7 +316,15 @@ def obstacle_rows(problem: PlanningProblem, options: PlannerOptions) -> np.ndarr
     return np.array(rows).reshape(-1, 5)
 
 
-def nlp_params(nlp: Nlp, problem: PlanningProblem, options: PlannerOptions, slot_tau, mask, knots, c) -> np.ndarray:
+def nlp_params(
+    nlp: Nlp,
+    problem: PlanningProblem,
+    options: PlannerOptions,
+    slot_tau: np.ndarray,
+    mask: np.ndarray,
+    knots: np.ndarray,
+    c: np.ndarray,
+) -> np.ndarray:
     """Parameter vector of the NLP.
 
     ``slot_tau``, ``mask`` have shape (intervals, per); ``c`` (2, n) are the current
@@ -346,12 +355,11 @@ def nlp_params(nlp: Nlp, problem: PlanningProblem, options: PlannerOptions, slot
         order = np.argsort(sd, axis=1)[:, : nlp.n_near]
         near = [geo[order[:, j]].ravel(order="F") for j in range(nlp.n_near)]
     mask = np.asarray(mask, dtype=float).ravel()
-    return np.concatenate(
-        [[problem.duration], bc, [options.turn_weight], lim] + [b.ravel(order="F") for b in Bs] + [mask] + near
-    )
+    parts: list[ArrayLike] = [[problem.duration], bc, [options.turn_weight], lim]
+    return np.concatenate(parts + [b.ravel(order="F") for b in Bs] + [mask] + near)
 
 
-def solve_once(solver, args: dict) -> tuple[dict, bool, str, int]:
+def solve_once(solver: Any, args: dict) -> tuple[dict, bool, str, int]:
     """One IPOPT run: ``(solution, success, return status, iterations)``."""
     sol = solver(**args)
     st = solver.stats()

@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.errors import ConfigError, PlanningError
 from wmr_adrc.planning.basis import assemble, end_weights, interval_of, place_slots
@@ -72,7 +73,7 @@ def plan(
     options: PlannerOptions | None = None,
     *,
     cache: SolverCache | None = None,
-    via=None,
+    via: ArrayLike | None = None,
 ) -> BSplineReference:
     """Plan the optimal flat B-spline reference for ``problem``.
 
@@ -303,6 +304,7 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
     tau = np.linspace(0.0, 1.0, options.collocation_per_interval * nint + 1)
     per = options.collocation_per_interval + 1
     slots = place_slots(tau, nint, per)
+    assert slots is not None  # evenly spaced: at most ``per`` points fall in an interval
     iterations, rounds, built_any, loaded_any = 0, 0, False, False
     lam: tuple | None = None
     rep_kw: dict = {"initial_cost": initial_cost, "initial_guess": guess}
@@ -374,6 +376,7 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
             need = int(np.bincount(interval_of(new / T, nint), minlength=nint).max())
             per = max(2 * per, per + need + SPARE_SLOTS)  # grow in big steps: every new size is a new NLP
             grown = place_slots(new / T, nint, per, slots)
+            assert grown is not None  # per grew by at least ``need``: room for every new point
             lam = None
         slots = grown
     ok = done and chk["worst_room_violation"] <= 1e-9

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.validation import integer, number
@@ -67,7 +69,7 @@ class CircleObstacle:
 
     kind = "circle"
 
-    def signed_distance(self, x, y) -> np.ndarray:
+    def signed_distance(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Distance [m] from points (x, y) to the circle's edge; negative inside. Shape of x."""
         return np.hypot(np.asarray(x) - self.center[0], np.asarray(y) - self.center[1]) - self.radius
 
@@ -98,7 +100,7 @@ class RectangleObstacle:
     def half_size(self) -> tuple[float, float]:
         return 0.5 * (self.xmax - self.xmin), 0.5 * (self.ymax - self.ymin)
 
-    def signed_distance(self, x, y) -> np.ndarray:
+    def signed_distance(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Euclidean distance [m] from (x, y) to the rectangle; minus the depth inside."""
         (cx, cy), (hx, hy) = self.center, self.half_size
         qx = np.abs(np.asarray(x) - cx) - hx
@@ -121,7 +123,7 @@ class Room:
         if not (self.xmin < self.xmax and self.ymin < self.ymax):
             raise ConfigError("reference.room: need xmin < xmax and ymin < ymax")
 
-    def violation(self, x, y) -> np.ndarray:
+    def violation(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """How far [m] each point is outside the room (0 inside)."""
         x, y = np.asarray(x), np.asarray(y)
         return np.maximum.reduce([self.xmin - x, x - self.xmax, self.ymin - y, y - self.ymax, np.zeros_like(x)])
@@ -319,14 +321,16 @@ PAPER_OBSTACLES = (
 )
 
 
-def paper_problem(start_speed=None, goal_speed=None, **overrides) -> PlanningProblem:
+def paper_problem(
+    start_speed: float | None = None, goal_speed: float | None = None, **overrides: Any
+) -> PlanningProblem:
     """The Section 5 problem: q(0) = [0, 0, 45 deg] -> q(10) = [3.5, 5, -90 deg].
 
     Room (56), :data:`PAPER_OBSTACLES`, clearance 0.2 m (robot half-track b = 0.15 m
     plus 5 cm), free boundary speeds >= 0.1 m/s. Keyword arguments override fields of
     :class:`PlanningProblem`.
     """
-    kw = dict(
+    kw: dict[str, Any] = dict(
         start=(0.0, 0.0, math.radians(45.0)),
         goal=(3.5, 5.0, math.radians(-90.0)),
         duration=10.0,
