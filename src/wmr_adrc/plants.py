@@ -9,7 +9,10 @@ measured slip).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from wmr_adrc.physics import simulate_physics
+from wmr_adrc.settings import Scenario
 from wmr_adrc.settings.physics import PLANT_KINDS
 from wmr_adrc.simulation import SimulationResult
 from wmr_adrc.simulation import simulate as simulate_kinematic
@@ -18,7 +21,7 @@ __all__ = ["PLANT_KINDS", "simulate", "simulate_all"]
 
 
 def simulate(
-    scenario, controller: str = "fbadrc", *, record: bool = True, plant: str | None = None
+    scenario: Scenario, controller: str = "fbadrc", *, record: bool = True, plant: str | None = None
 ) -> SimulationResult:
     """Simulate ``controller`` on the scenario's plant (or on ``plant``: ``"kinematic"`` / ``"mujoco"``).
 
@@ -32,7 +35,9 @@ def simulate(
     return simulate_kinematic(scenario, controller, record=record)
 
 
-def simulate_all(scenario, controllers=None, *, record: bool = True, plant: str | None = None) -> dict:
+def simulate_all(
+    scenario: Scenario, controllers: Iterable[str] | None = None, *, record: bool = True, plant: str | None = None
+) -> dict:
     """Every controller of the scenario (or those given) on its plant; results keyed by name."""
     names = scenario.controllers if controllers is None else tuple(controllers)
     return {c: simulate(scenario, c, record=record, plant=plant) for c in names}

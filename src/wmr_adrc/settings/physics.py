@@ -12,12 +12,15 @@ speeds held by a 1 kHz PI loop on torque motors of at most 1.5 N m.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import Field
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.validation import NonNegative, Positive, settings, whole_multiple
+
+if TYPE_CHECKING:  # the scenario module imports this one
+    from wmr_adrc.settings.scenario import Scenario
 
 PLANT_KINDS = ("kinematic", "mujoco")
 WHEEL_LOOPS = ("pi", "servo")
@@ -77,7 +80,7 @@ class Physics:
     drag: NonNegative = 1.0
 
 
-def check_physics_plant(scenario) -> None:
+def check_physics_plant(scenario: Scenario) -> None:
     """Refuse what the physics plant cannot honour, naming the key: slip comes from contact, not (25)."""
     for k in ("mu_t", "mu_s", "mu_w"):
         val = getattr(scenario.slip, k)

@@ -30,7 +30,7 @@ from wmr_adrc.validation import Positive, check_keys, number, settings, table, w
 _DEFAULT_CONTROLLERS: tuple[ControllerName, ...] = ("fbtc", "fsmc", "fbadrc")
 
 
-def check_reference(value, key: str = "reference") -> Reference:
+def check_reference(value: Any, key: str = "reference") -> Reference:
     """``value`` if it is a reference (a :class:`~wmr_adrc.trajectories.Reference`), else a ConfigError."""
     if value is None:
         raise ConfigError(f"{key}: missing (a Reference, e.g. wmr_adrc.Hermite(...), or a [reference] table)")
@@ -228,7 +228,7 @@ class Scenario:
         )
 
     # ---- copies and plain data
-    def replace(self, **changes) -> Scenario:
+    def replace(self, **changes: Any) -> Scenario:
         """A copy with fields replaced (sections as objects or dicts of their keys), validated again."""
         return dataclasses.replace(self, **changes)
 

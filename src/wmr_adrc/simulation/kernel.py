@@ -103,7 +103,20 @@ M_SIZE = len(M)
 
 
 @njit(cache=True)
-def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs, rec, m):
+def run_closed_loop(
+    sp: np.ndarray,
+    si: np.ndarray,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    ref: np.ndarray,
+    sigx: np.ndarray,
+    sigy: np.ndarray,
+    dtab: np.ndarray,
+    noise: np.ndarray,
+    obs: tuple[np.ndarray, ...],
+    rec: np.ndarray,
+    m: np.ndarray,
+) -> None:
     """Simulate one run. Fills the metric accumulators ``m`` (float64[len(M)]).
 
     Parameters
@@ -152,7 +165,24 @@ def run_closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, noise, obs, rec, m):
 # more than half the step). error_model="numpy" drops the ZeroDivisionError branches
 # (no divisor in the loop can be 0: v_min > 0). Neither changes a single number.
 @njit(cache=True, _nrt=False, error_model="numpy")
-def closed_loop(sp, si, cp, cs, ref, sigx, sigy, dtab, nz, obs, rec, m, zh, work, out, hist):
+def closed_loop(
+    sp: np.ndarray,
+    si: np.ndarray,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    ref: np.ndarray,
+    sigx: np.ndarray,
+    sigy: np.ndarray,
+    dtab: np.ndarray,
+    nz: np.ndarray,
+    obs: tuple[np.ndarray, ...],
+    rec: np.ndarray,
+    m: np.ndarray,
+    zh: np.ndarray,
+    work: np.ndarray,
+    out: np.ndarray,
+    hist: np.ndarray,
+) -> None:
     """The loop of :func:`run_closed_loop`.
 
     ``nz``: the noise rows (N, 3), or one zero row when noise-free; scratch ``zh, work``

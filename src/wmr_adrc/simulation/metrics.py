@@ -31,8 +31,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.simulation import kernel as K
+from wmr_adrc.trajectories.base import Reference
 
 METRIC_KEYS = (
     "rmse",
@@ -95,18 +97,18 @@ def _rows(name: str, a, n: int, rows: int) -> np.ndarray:
 
 
 def metrics_from_trajectory(
-    t,
-    pose,
-    reference,
+    t: ArrayLike,
+    pose: ArrayLike,
+    reference: Reference | ArrayLike,
     *,
     after: float = 0.0,
     sample_time: float | None = None,
-    inputs=None,
-    commands=None,
-    wheel_speeds=None,
-    saturated=None,
-    tau=None,
-    tau_hat=None,
+    inputs: ArrayLike | None = None,
+    commands: ArrayLike | None = None,
+    wheel_speeds: ArrayLike | None = None,
+    saturated: ArrayLike | None = None,
+    tau: ArrayLike | None = None,
+    tau_hat: ArrayLike | None = None,
 ) -> dict:
     """The simulator's metrics from any logged run.
 

@@ -17,6 +17,7 @@ from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import DiscreteObserver, initial_state
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.kinematics import body_to_wheels
+from wmr_adrc.settings import Scenario
 from wmr_adrc.simulation import kernel as K
 from wmr_adrc.simulation.metrics import after_index
 
@@ -44,7 +45,7 @@ class ObserverArrays:
             st(ox.tau_out, oy.tau_out),
         )
 
-    def as_tuple(self):
+    def as_tuple(self) -> tuple[np.ndarray, ...]:
         return self.P, self.q, self.Phi, self.g_nu, self.g_y, self.tau_out
 
     @property
@@ -62,7 +63,7 @@ class InitialCondition:
     v: float
 
 
-def initial_condition(scenario) -> InitialCondition:
+def initial_condition(scenario: Scenario) -> InitialCondition:
     """The scenario's true start; omitted ``[initial]`` keys start on the reference."""
     d = scenario.reference.derivatives(0.0, 1)[:, :, 0]
     fs = scenario.reference.flat_state(0.0)
@@ -75,7 +76,7 @@ def initial_condition(scenario) -> InitialCondition:
     )
 
 
-def controller_params(scenario, controller: str) -> np.ndarray:
+def controller_params(scenario: Scenario, controller: str) -> np.ndarray:
     """The controller parameter vector ``cp`` of :func:`~wmr_adrc.controllers.laws.controller_step`."""
     if controller not in CONTROLLER_KINDS:
         raise ConfigError(f"controllers: unknown controller {controller!r} (one of {', '.join(CONTROLLER_KINDS)})")
@@ -90,7 +91,7 @@ def controller_params(scenario, controller: str) -> np.ndarray:
     cp[CP.boundary] = g.smc_boundary
     cp[CP.v_min] = g.v_min
     cp[CP.singularity] = SINGULARITY_MODES[g.singularity]
-    cp[CP.T] = scenario.sample_time
+    cp[CP.T] = _period(scenario)
     a = scenario.actuator
     unlimited = lambda x: math.inf if x is None else float(x)  # noqa: E731
     cp[CP.max_wheel] = unlimited(a.max_wheel_speed)
@@ -103,7 +104,7 @@ def controller_params(scenario, controller: str) -> np.ndarray:
     return cp
 
 
-def check_start_speed(scenario, v0: float, key: str = "initial.v", cp: np.ndarray | None = None) -> None:
+def check_start_speed(scenario: Scenario, v0: float, key: str = "initial.v", cp: np.ndarray | None = None) -> None:
     """Refuse a start speed the actuator limits cannot hold (|v0| <= max_v, |v0| / r <= max_wheel_speed).
 
     Exact: the start command ``(v0, w = 0)`` must pass
@@ -124,7 +125,7 @@ def check_start_speed(scenario, v0: float, key: str = "initial.v", cp: np.ndarra
     )
 
 
-def sensor_noise(scenario) -> np.ndarray:
+def sensor_noise(scenario: Scenario) -> np.ndarray:
     """Measurement noise per controller sample, shape (N, 3) [m, m, rad]; (0, 3) if noise-free.
 
     Drawn from ``numpy.random.default_rng(sensor.seed)``: the run is reproducible from the seed.
@@ -137,9 +138,16 @@ def sensor_noise(scenario) -> np.ndarray:
     return z
 
 
-def observers(scenario) -> ObserverArrays:
+def _period(scenario: Scenario) -> float:
+    """The scenario's sample time T [s] (``None`` only before construction fills it with dt)."""
+    T = scenario.sample_time
+    assert T is not None
+    return T
+
+
+def observers(scenario: Scenario) -> ObserverArrays:
     """The sampled ESO of each flat channel, (37)-(41), of the scenario's kind and form."""
-    o = observer_for(scenario.observer, scenario.gains.observer_bandwidth, scenario.sample_time)
+    o = observer_for(scenario.observer, scenario.gains.observer_bandwidth, _period(scenario))
     return ObserverArrays.from_observers(o, o)
 
 
@@ -154,19 +162,19 @@ def controller_state(ic: InitialCondition, obs: ObserverArrays) -> np.ndarray:
     return cs
 
 
-def reference_samples(scenario, order: int = 2) -> np.ndarray:
+def reference_samples(scenario: Scenario, order: int = 2) -> np.ndarray:
     """Reference at every controller sample t_k = k T, shape (N, 2 (order + 1)).
 
     Row k: ``x_d, y_d, x_d', y_d', ...`` up to the ``order``-th derivative; order 2 is the
     laws' layout REF (the simulator and the batch engine), order 3 the real-time
     controller's table (it interpolates between samples by Taylor expansion).
     """
-    t = np.arange(scenario.n_samples) * scenario.sample_time
+    t = np.arange(scenario.n_samples) * _period(scenario)
     d = scenario.reference.derivatives(t, order)  # (order + 1, 2, N)
     return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 2 * (order + 1)))
 
 
-def sim_params(scenario, ic: InitialCondition) -> tuple[np.ndarray, np.ndarray]:
+def sim_params(scenario: Scenario, ic: InitialCondition) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's simulation parameters ``(sp, si)``: floats (layout SP), integers (layout SI)."""
     SP, SI = K.SP, K.SI
     sp = np.zeros(len(SP))
@@ -186,14 +194,14 @@ def sim_params(scenario, ic: InitialCondition) -> tuple[np.ndarray, np.ndarray]:
     si[SI.after] = metrics_start(scenario)
     sn = scenario.sensor
     si[SI.delay] = sn.delay_samples
-    mp = scenario.sample_time if sn.measurement_period is None else sn.measurement_period
-    si[SI.mdiv] = max(1, int(round(mp / scenario.sample_time)))
+    mp = _period(scenario) if sn.measurement_period is None else sn.measurement_period
+    si[SI.mdiv] = max(1, int(round(mp / _period(scenario))))
     return sp, si
 
 
-def metrics_start(scenario) -> int:
+def metrics_start(scenario: Scenario) -> int:
     """Index of the first controller sample counted in the ``*_after`` metrics (t_k >= metrics.after)."""
-    return after_index(scenario.metrics.after, scenario.sample_time)
+    return after_index(scenario.metrics.after, _period(scenario))
 
 
 @dataclass
@@ -211,7 +219,7 @@ class RunArrays:
     dtab: np.ndarray  # disturbance table (kernel.disturbance_table), shareable between runs
     noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) sensor noise or (0, 3)
 
-    def kernel_args(self, rec: np.ndarray, m: np.ndarray):
+    def kernel_args(self, rec: np.ndarray, m: np.ndarray) -> tuple[np.ndarray | tuple[np.ndarray, ...], ...]:
         return (
             self.sp,
             self.si,
@@ -228,7 +236,7 @@ class RunArrays:
         )
 
 
-def run_arrays(scenario, controller: str, *, ref: np.ndarray | None = None) -> RunArrays:
+def run_arrays(scenario: Scenario, controller: str, *, ref: np.ndarray | None = None) -> RunArrays:
     """Pack one (scenario, controller) run. ``ref`` reuses already-sampled reference rows."""
     ic = initial_condition(scenario)
     check_start_speed(scenario, ic.v)
@@ -250,9 +258,9 @@ def run_arrays(scenario, controller: str, *, ref: np.ndarray | None = None) -> R
     )
 
 
-def disturbance_table_of(scenario, sigx: np.ndarray, sigy: np.ndarray) -> np.ndarray:
+def disturbance_table_of(scenario: Scenario, sigx: np.ndarray, sigy: np.ndarray) -> np.ndarray:
     """The kernel's disturbance table for the scenario's time grid (see :func:`kernel.disturbance_table`)."""
-    return K.disturbance_table(sigx, sigy, scenario.n_samples, scenario.substeps, scenario.dt, scenario.sample_time)
+    return K.disturbance_table(sigx, sigy, scenario.n_samples, scenario.substeps, scenario.dt, _period(scenario))
 
 
 __all__ = [

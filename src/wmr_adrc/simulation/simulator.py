@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import csv
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from wmr_adrc.plotting import plot_tracking
+from wmr_adrc.settings import Scenario
 from wmr_adrc.simulation import kernel as K
 from wmr_adrc.simulation.metrics import metrics_from_accumulators
-from wmr_adrc.simulation.setup import run_arrays
+from wmr_adrc.simulation.setup import _period, run_arrays
+
+if TYPE_CHECKING:  # pandas and matplotlib are imported where they are used
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 #: columns that only FBADRC fills meaningfully (the ESO in the loop)
 _ESO_COLUMNS = ("zx_", "zy_", "tau_hat")
@@ -97,7 +104,7 @@ class SimulationResult:
         return self.signals[name]
 
     # ---- hand-offs
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """The signals as a pandas DataFrame: a ``time`` column, then one column per signal."""
         import pandas as pd  # a dependency, imported here to keep ``import wmr_adrc`` light
 
@@ -105,7 +112,7 @@ class SimulationResult:
         cols.update({k: v for k, v in self.signals.items() if k != "t"})
         return pd.DataFrame(cols)
 
-    def plot(self, **kwargs):
+    def plot(self, **kwargs: Any) -> Figure:
         """Hand off to :func:`wmr_adrc.plotting.plot_tracking` (plotting never simulates)."""
         return plot_tracking({self.controller: self}, **kwargs)
 
@@ -127,7 +134,7 @@ class SimulationResult:
         tmp.replace(path)
 
 
-def simulate(scenario, controller: str = "fbadrc", *, record: bool = True) -> SimulationResult:
+def simulate(scenario: Scenario, controller: str = "fbadrc", *, record: bool = True) -> SimulationResult:
     """Simulate the scenario's closed loop with one controller.
 
     Parameters
@@ -161,11 +168,13 @@ def simulate(scenario, controller: str = "fbadrc", *, record: bool = True) -> Si
         signals=signals,
         metrics=metrics_from_accumulators(m, controller),
         scenario_name=scenario.name,
-        sample_time=scenario.sample_time,
+        sample_time=_period(scenario),
     )
 
 
-def simulate_all(scenario, controllers=None, *, record: bool = True) -> dict[str, SimulationResult]:
+def simulate_all(
+    scenario: Scenario, controllers: Iterable[str] | None = None, *, record: bool = True
+) -> dict[str, SimulationResult]:
     """Run every controller of the scenario (or those given); results keyed by name."""
     names = scenario.controllers if controllers is None else tuple(controllers)
     return {c: simulate(scenario, c, record=record) for c in names}
