@@ -10,6 +10,8 @@ import ctypes
 import functools
 import math
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +24,7 @@ from wmr_adrc.settings.physics import steps_per_sample
 SETTLE_TIME = 0.3
 
 
-def import_mujoco():
+def import_mujoco() -> ModuleType:
     """The ``mujoco`` module, or a one-line error saying how to install it."""
     try:
         import mujoco  # optional heavy dependency: imported lazily, only by the physics plant
@@ -32,14 +34,14 @@ def import_mujoco():
 
 
 @functools.cache
-def c_mj_step():
+def c_mj_step() -> Any:
     """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` as a ctypes function numba can call.
 
     Loaded from the shared library the Python bindings ship (the same file, so the same
     loaded copy); pointers are passed as 64-bit integers (``MjModel._address``).
     """
     mujoco = import_mujoco()
-    root = Path(mujoco.__file__).parent
+    root = Path(str(mujoco.__file__)).parent
     libs = sorted(root.glob("libmujoco.so*")) + sorted(root.glob("libmujoco*.dylib")) + sorted(root.glob("mujoco.dll"))
     if not libs:
         raise WmrAdrcError(f"cannot find MuJoCo's shared library next to {mujoco.__file__}")
@@ -115,7 +117,7 @@ class PhysicsModel:
         m.opt.gravity[:] = (0.0, 0.0, -GRAVITY)
         mujoco.mj_forward(m, d)
 
-    def loop_arrays(self):
+    def loop_arrays(self) -> tuple[Any, ...]:
         """``(step, m_address, d_address, qpos, qvel, ctrl, actuator_force, xfrc_applied, gravity)``."""
         m, d = self.model, self.data
         return (

@@ -39,6 +39,8 @@ realises it; the last sample repeats the one before).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from wmr_adrc.controllers.laws import OUT, controller_step_cs
@@ -169,26 +171,26 @@ ST_SIZE = 3
 
 
 @njit(inline="always")
-def wrap_angle(a):
+def wrap_angle(a: float) -> float:
     """a mapped into [-pi, pi)."""
     return a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
 
 
 @njit(inline="always")
-def quat_yaw(qw, qx, qy, qz):
+def quat_yaw(qw: float, qx: float, qy: float, qz: float) -> float:
     """Yaw [rad] of the unit quaternion (w, x, y, z): the heading of the body x axis."""
     return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 @njit(inline="always")
-def slip_ratio(r_omega, v_ground):
+def slip_ratio(r_omega: float, v_ground: float) -> float:
     """(r omega - v) / max(|r omega|, |v|, SLIP_SPEED_FLOOR): > 0 spinning, < 0 skidding."""
     den = max(max(abs(r_omega), abs(v_ground)), SLIP_SPEED_FLOOR)
     return (r_omega - v_ground) / den
 
 
 @njit(inline="always")
-def measure(qvel, th, pp, row):
+def measure(qvel: np.ndarray, th: float, pp: np.ndarray, row: np.ndarray) -> None:
     """Write the measured physics columns (velocities over the floor, slip) into ``row``."""
     r = pp[PP_R]
     b = pp[PP_B]
@@ -214,7 +216,24 @@ def measure(qvel, th, pp, row):
 
 
 @njit(inline="always")
-def advance(step, ma, da, qvel, ctrl, xfrc, gravity, pp, delta, g0, wr0, wr1, wl0, wl1, pi, floor):
+def advance(
+    step: Any,
+    ma: int,
+    da: int,
+    qvel: np.ndarray,
+    ctrl: np.ndarray,
+    xfrc: np.ndarray,
+    gravity: np.ndarray,
+    pp: np.ndarray,
+    delta: np.ndarray,
+    g0: int,
+    wr0: float,
+    wr1: float,
+    wl0: float,
+    wl1: float,
+    pi: np.ndarray,
+    floor: np.ndarray,
+) -> None:
     """One controller sample of MuJoCo steps, wheel targets ramping wr0 -> wr1, wl0 -> wl1.
 
     ``delta``: (steps + 1, 2) disturbance at every MuJoCo step time, this sample's first at
@@ -264,7 +283,7 @@ def advance(step, ma, da, qvel, ctrl, xfrc, gravity, pp, delta, g0, wr0, wr1, wl
 
 
 @njit(inline="always")
-def read_pose(qpos, floor, th_prev):
+def read_pose(qpos: np.ndarray, floor: np.ndarray, th_prev: float) -> tuple[float, float, float]:
     """World pose ``(x, y, theta)`` of the axle midpoint; theta continuous from th_prev."""
     yaw = quat_yaw(qpos[3], qpos[4], qpos[5], qpos[6])
     th = th_prev + wrap_angle(yaw - th_prev)
@@ -272,7 +291,7 @@ def read_pose(qpos, floor, th_prev):
 
 
 @njit(inline="always")
-def upright(qpos):
+def upright(qpos: np.ndarray) -> float:
     """z component of the chassis' z axis (1 level, < 0.5 tipped past 60 deg)."""
     return 1.0 - 2.0 * (qpos[4] * qpos[4] + qpos[5] * qpos[5])
 
@@ -280,36 +299,36 @@ def upright(qpos):
 # nogil: runs in threads proceed in parallel (each on its own MjData; mj_step needs no GIL)
 @njit(nogil=True)
 def closed_loop(
-    step,
-    ma,
-    da,
-    qpos,
-    qvel,
-    ctrl,
-    act_force,
-    xfrc,
-    gravity,
-    pp,
-    th0,
-    cp,
-    cs,
-    ref,
-    delta,
-    noise,
-    obs_P,
-    obs_q,
-    obs_Phi,
-    obs_gnu,
-    obs_gy,
-    obs_tau,
-    zh,
-    work,
-    out,
-    pi,
-    floor,
-    rec,
-    st,
-):
+    step: Any,
+    ma: int,
+    da: int,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    ctrl: np.ndarray,
+    act_force: np.ndarray,
+    xfrc: np.ndarray,
+    gravity: np.ndarray,
+    pp: np.ndarray,
+    th0: float,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    ref: np.ndarray,
+    delta: np.ndarray,
+    noise: np.ndarray,
+    obs_P: np.ndarray,
+    obs_q: np.ndarray,
+    obs_Phi: np.ndarray,
+    obs_gnu: np.ndarray,
+    obs_gy: np.ndarray,
+    obs_tau: np.ndarray,
+    zh: np.ndarray,
+    work: np.ndarray,
+    out: np.ndarray,
+    pi: np.ndarray,
+    floor: np.ndarray,
+    rec: np.ndarray,
+    st: np.ndarray,
+) -> None:
     """Run ``pp[PP_NSAMPLES]`` controller samples; one row of ``rec`` (N, N_COLUMNS) per sample.
 
     ``th0``: the start heading (the continuous heading is unwrapped from it);
@@ -424,7 +443,24 @@ def closed_loop(
 
 
 @njit(nogil=True)
-def open_loop(step, ma, da, qpos, qvel, ctrl, act_force, xfrc, gravity, pp, th0, targets, delta, pi, floor, rec):
+def open_loop(
+    step: Any,
+    ma: int,
+    da: int,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    ctrl: np.ndarray,
+    act_force: np.ndarray,
+    xfrc: np.ndarray,
+    gravity: np.ndarray,
+    pp: np.ndarray,
+    th0: float,
+    targets: np.ndarray,
+    delta: np.ndarray,
+    pi: np.ndarray,
+    floor: np.ndarray,
+    rec: np.ndarray,
+) -> None:
     """Drive the wheels open loop: targets (N, 2) [rad/s] at the samples, ramped in between.
 
     Fills the pose and the measured physics columns of ``rec`` (N, N_COLUMNS); ``omega_r``,

@@ -25,6 +25,9 @@ Solver: ``timestep``, implicitfast integrator, elliptic friction cones.
 
 from __future__ import annotations
 
+from wmr_adrc.robot.params import Robot
+from wmr_adrc.settings.physics import Physics
+
 CHASSIS_SIZE = (0.15, 0.12, 0.04)  # box half sizes [m]: 30 x 24 x 8 cm
 CHASSIS_OFFSET = (0.0, 0.0, 0.03)  # box centre from the axle midpoint [m]
 CASTER_X = 0.12  # caster centres ahead of and behind the axle [m]
@@ -38,7 +41,7 @@ def _f(x: float) -> str:
     return repr(float(x))
 
 
-def robot_mjcf(robot, physics) -> str:
+def robot_mjcf(robot: Robot, physics: Physics) -> str:
     """The MJCF text of the robot of ``robot`` (:class:`~wmr_adrc.robot.params.RobotParams`) and ``physics``."""
     r = float(robot.wheel_radius)
     b = float(robot.half_track)

@@ -8,11 +8,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.controllers.laws import OUT, OUT_SIZE
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.engine import PhysicsModel
+from wmr_adrc.robot.params import Robot
+from wmr_adrc.settings import Scenario
 from wmr_adrc.settings.physics import Physics, check_physics_plant
 from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_series
 from wmr_adrc.simulation.setup import (
@@ -22,6 +25,7 @@ from wmr_adrc.simulation.setup import (
     initial_condition,
     observers,
     reference_samples,
+    sample_period,
     sensor_noise,
 )
 from wmr_adrc.simulation.simulator import SimulationResult
@@ -30,19 +34,19 @@ from wmr_adrc.simulation.simulator import SimulationResult
 PHYSICS_METRIC_KEYS = ("slip_ratio_rms", "slip_ratio_max", "wall_s")
 
 
-def check_scenario(scenario, physics: Physics) -> None:
+def check_scenario(scenario: Scenario, physics: Physics) -> None:
     """Refuse what the physics plant cannot honour (the scenario's checks, with ``physics``), naming the key."""
     check_physics_plant(scenario if physics is scenario.physics else scenario.replace(physics=physics))
 
 
-def disturbance_at_steps(scenario, n_steps: int, h: float) -> np.ndarray:
+def disturbance_at_steps(scenario: Scenario, n_steps: int, h: float) -> np.ndarray:
     """(Delta_x, Delta_y) [m/s] at every MuJoCo step time 0, h, ..., n_steps h: shape (n_steps + 1, 2)."""
     t = np.arange(n_steps + 1) * h
     return np.ascontiguousarray(np.column_stack([scenario.disturbance_x(t), scenario.disturbance_y(t)]))
 
 
 def simulate_physics(
-    scenario, controller: str = "fbadrc", physics: Physics | None = None, out_dir: str | Path | None = None
+    scenario: Scenario, controller: str = "fbadrc", physics: Physics | None = None, out_dir: str | Path | None = None
 ) -> SimulationResult:
     """Close the loop of ``controller`` on the MuJoCo robot of ``scenario.robot`` and ``physics``.
 
@@ -72,7 +76,7 @@ def simulate_physics(
     # the one compiled controller_step's parameters, observer and state, as simulate() builds them
     cp = controller_params(scenario, controller)
     obs = observers(scenario)
-    pm = PhysicsModel(scenario.robot, physics, scenario.sample_time)
+    pm = PhysicsModel(scenario.robot, physics, sample_period(scenario))
     ic = initial_condition(scenario)
     # the ESO starts at the measured pose, velocity v0 (cos, sin), tau = 0; the speed integrator at v0
     cs = controller_state(InitialCondition(ic.x, ic.y, ic.theta, ic.v), obs)
@@ -107,7 +111,7 @@ def simulate_physics(
         signals=series,
         metrics=metrics,
         scenario_name=scenario.name,
-        sample_time=scenario.sample_time,
+        sample_time=sample_period(scenario),
         extra={"robot_xml": pm.xml, "physics": physics, "plant": "mujoco"},
     )
     if out_dir is not None:
@@ -122,7 +126,7 @@ def _mujoco_unstable(pm: PhysicsModel) -> bool:
     return int(pm.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > 0
 
 
-def physics_metrics(series: dict, scenario, controller: str, diverged: bool, t_fail: float | None) -> dict:
+def physics_metrics(series: dict, scenario: Scenario, controller: str, diverged: bool, t_fail: float | None) -> dict:
     """The simulator's metrics of the recorded run (:func:`metrics_from_trajectory`), plus the measured slip ratios."""
     keys = METRIC_KEYS + (TAU_KEYS if controller == "fbadrc" else ())
     if diverged or len(series["t"]) == 0:
@@ -132,7 +136,7 @@ def physics_metrics(series: dict, scenario, controller: str, diverged: bool, t_f
         return out
     s = series  # the simulator's named columns: the same metrics, by the one implementation
     out = {"status": "ok", "t_fail": None}
-    out.update(metrics_from_series(s, scenario.sample_time, scenario.metrics.after, controller))
+    out.update(metrics_from_series(s, sample_period(scenario), scenario.metrics.after, controller))
     sr = np.concatenate([s["slip_ratio_r"], s["slip_ratio_l"]])
     out["slip_ratio_rms"] = float(np.sqrt(np.mean(sr**2)))
     out["slip_ratio_max"] = float(np.max(np.abs(sr)))
@@ -158,7 +162,13 @@ def write_run(res: SimulationResult, pm: PhysicsModel, out_dir: str | Path) -> N
 
 
 def drive_wheels(
-    robot, physics: Physics, targets, sample_time: float, *, pose=(0.0, 0.0, 0.0), disturbance=None
+    robot: Robot,
+    physics: Physics,
+    targets: ArrayLike,
+    sample_time: float,
+    *,
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    disturbance: ArrayLike | None = None,
 ) -> dict:
     """Open loop: wheel-speed targets (N, 2) [rad/s, right then left] at the samples, ramped in between.
 
