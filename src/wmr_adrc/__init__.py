@@ -37,6 +37,10 @@ checks every import, at the top of a module or inside a function):
 19. ``cli``          the ``wmr-adrc`` command
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from wmr_adrc.errors import (
     ConfigError,
     MeasurementError,
@@ -65,6 +69,9 @@ from wmr_adrc.simulation import SimulationResult
 from wmr_adrc.simulation.metrics import metrics_from_trajectory
 from wmr_adrc.trajectories import BSplineReference, Circle, FigureEight, Hermite, Polynomial, Reference
 
+if TYPE_CHECKING:  # planning is imported on first use (CasADi is heavy)
+    from wmr_adrc.planning import PlannerOptions, PlanningProblem
+
 __version__ = "0.1.0"
 
 #: the layer order of the package's parts (see the module docstring); lower never imports higher
@@ -91,7 +98,7 @@ LAYERS = (
 )
 
 
-def plan(problem, options=None):
+def plan(problem: PlanningProblem, options: PlannerOptions | None = None) -> BSplineReference:
     """Plan the optimal flat B-spline reference of a :class:`~wmr_adrc.planning.PlanningProblem`.
 
     See :func:`wmr_adrc.planning.plan` (CasADi is imported on first use, not with the package).

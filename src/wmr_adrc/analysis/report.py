@@ -16,11 +16,14 @@ Used by ``wmr-adrc run --analysis``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from wmr_adrc.analysis.frequency import channel_response, default_omega, loop_from_scenario, metric_times, predict
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import sample_period
 
 
 @dataclass(frozen=True)
@@ -48,13 +51,13 @@ class ObserverRow:
         }
 
 
-def wind_frequencies(scenario) -> list[float]:
+def wind_frequencies(scenario: Scenario) -> list[float]:
     """Distinct nonzero frequencies [rad/s] of the wind on x and y."""
     ws = {abs(w) for s in (scenario.disturbance_x, scenario.disturbance_y) for _, w, _ in s.sinusoids if w != 0}
     return sorted(ws)
 
 
-def candidate_observers(scenario) -> dict:
+def candidate_observers(scenario: Scenario) -> dict:
     """label -> ``[observer]`` table: LESO, GPI 1 and 2, resonant at the wind, the scenario's own."""
     form = scenario.observer.form if scenario.observer.form != "euler" else "current"
     c = {
@@ -62,7 +65,7 @@ def candidate_observers(scenario) -> dict:
         "gpi degree 1": {"kind": "gpi", "degree": 1, "form": form},
         "gpi degree 2": {"kind": "gpi", "degree": 2, "form": form},
     }
-    ws = [w for w in wind_frequencies(scenario) if w * scenario.sample_time < math.pi]
+    ws = [w for w in wind_frequencies(scenario) if w * sample_period(scenario) < math.pi]
     if ws:
         c["resonant " + ",".join(f"{w:g}" for w in ws)] = {"kind": "resonant", "frequency": ws, "form": form}
     own = {"kind": scenario.observer.kind, "form": scenario.observer.form}
@@ -97,7 +100,7 @@ def _with_observer(scenario, obs: dict):
 
 
 def compare_observers(
-    scenario, noise_xy: float = 0.0, *, simulate: bool = True, record: bool = False
+    scenario: Scenario, noise_xy: float = 0.0, *, simulate: bool = True, record: bool = False
 ) -> list[ObserverRow]:
     """Predicted and (optionally) simulated figures of each candidate observer at the scenario's w_o.
 
@@ -142,9 +145,9 @@ def compare_observers(
     return rows
 
 
-def observer_responses(scenario) -> dict:
+def observer_responses(scenario: Scenario) -> dict:
     """label -> ChannelResponse of each candidate observer over the default frequency grid."""
-    om = default_omega(scenario.sample_time, lo=0.05, n=300)
+    om = default_omega(sample_period(scenario), lo=0.05, n=300)
     om = om[om <= max(200.0, 20 * max(wind_frequencies(scenario) or [1.0]))]
     return {
         label: channel_response(loop_from_scenario(_with_observer(scenario, obs)), om)
@@ -152,7 +155,7 @@ def observer_responses(scenario) -> dict:
     }
 
 
-def comparison_table(rows, w_o: float) -> str:
+def comparison_table(rows: Sequence[ObserverRow], w_o: float) -> str:
     """Plain-text table of :func:`compare_observers`."""
 
     def f(v, spec=".4g"):

@@ -24,6 +24,7 @@ round is reported.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,8 @@ import numpy as np
 from wmr_adrc.analysis.frequency import loop_from_scenario, metric_times, predict
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import sample_period
 
 
 @dataclass(frozen=True)
@@ -116,9 +119,13 @@ def _finite(v):
     return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
-def default_grids(scenario, controller_bandwidths=None, observer_bandwidths=None):
+def default_grids(
+    scenario: Scenario,
+    controller_bandwidths: Iterable[float] | None = None,
+    observer_bandwidths: Iterable[float] | None = None,
+) -> tuple[list[float], list[float]]:
     """Default grids: gamma_c around the scenario's, w_o log-spaced up to the sampling limit."""
-    T = scenario.sample_time
+    T = sample_period(scenario)
     g0 = scenario.gains.controller_bandwidth
     gammas = (
         sorted({round(g0 * f, 6) for f in (0.5, 1.0, 1.5, 2.0, 3.0)})
@@ -134,14 +141,19 @@ def default_grids(scenario, controller_bandwidths=None, observer_bandwidths=None
     return gammas, sorted(float(w) for w in observer_bandwidths)
 
 
-def tradeoff(scenario, noise_xy: float = 0.0, controller_bandwidths=None, observer_bandwidths=None):
+def tradeoff(
+    scenario: Scenario,
+    noise_xy: float = 0.0,
+    controller_bandwidths: Iterable[float] | None = None,
+    observer_bandwidths: Iterable[float] | None = None,
+) -> tuple[TuningPoint, ...]:
     """Score every (gamma_c, w_o) of the grids. Returns a tuple of :class:`TuningPoint`."""
     gammas, omegas = default_grids(scenario, controller_bandwidths, observer_bandwidths)
     times = metric_times(scenario)  # predict rmse_after over the window the simulator averages
     observers = {}
     for w in omegas:
         try:
-            observers[w] = observer_for(scenario.observer, w, scenario.sample_time)
+            observers[w] = observer_for(scenario.observer, w, sample_period(scenario))
         except ConfigError:
             continue  # e.g. euler beyond its bound: not a candidate
     pts = []
@@ -169,7 +181,9 @@ def tradeoff(scenario, noise_xy: float = 0.0, controller_bandwidths=None, observ
     return tuple(pts)
 
 
-def recommend(points, design_target: float, max_command_noise: float | None = None) -> TuningPoint | None:
+def recommend(
+    points: Iterable[TuningPoint], design_target: float, max_command_noise: float | None = None
+) -> TuningPoint | None:
     """The admissible point with the least noise gain meeting the design target (None if none)."""
     ok = [
         p
@@ -183,7 +197,7 @@ def recommend(points, design_target: float, max_command_noise: float | None = No
     return min(ok, key=lambda p: (p.noise_gain, p.observer_bandwidth, p.controller_bandwidth))
 
 
-def tuned_scenario(scenario, point: TuningPoint):
+def tuned_scenario(scenario: Scenario, point: TuningPoint) -> Scenario:
     """The scenario with the point's bandwidths (FBADRC only)."""
     g = dict(scenario.to_dict()["gains"])
     g.update(controller_bandwidth=point.controller_bandwidth, observer_bandwidth=point.observer_bandwidth)
@@ -191,14 +205,14 @@ def tuned_scenario(scenario, point: TuningPoint):
 
 
 def tune(
-    scenario,
+    scenario: Scenario,
     target: float,
     noise_xy: float | None = None,
     *,
     max_command_noise: float | None = None,
     margin: float = 0.8,
-    controller_bandwidths=None,
-    observer_bandwidths=None,
+    controller_bandwidths: Iterable[float] | None = None,
+    observer_bandwidths: Iterable[float] | None = None,
     verify: bool = True,
     rounds: int = 6,
 ) -> TuningResult:

@@ -10,14 +10,21 @@ each observer in time).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from wmr_adrc.settings import Scenario
 
 
-def write_analysis(scenario, out: Path, *, figures: bool = True, noise_xy: float = 0.0) -> tuple[list[str], str]:
+def write_analysis(
+    scenario: Scenario, out: Path, *, figures: bool = True, noise_xy: float = 0.0
+) -> tuple[list[str], str]:
     """Compute, write and plot the analysis of ``scenario`` into ``out``. Returns (file names, table text)."""
     from wmr_adrc.analysis.frequency import channel_response, default_omega, loop_from_scenario, model_caveats
     from wmr_adrc.analysis.report import compare_observers, comparison_table, observer_responses, wind_frequencies
     from wmr_adrc.cli.run import write_json
     from wmr_adrc.cli.tune import write_csv
+    from wmr_adrc.simulation.setup import sample_period
 
     rows = compare_observers(scenario, noise_xy, record=figures)
     w_o = scenario.gains.observer_bandwidth
@@ -33,7 +40,7 @@ def write_analysis(scenario, out: Path, *, figures: bool = True, noise_xy: float
             "model_caveats": model_caveats(scenario),
         },
     )
-    own = channel_response(loop_from_scenario(scenario), default_omega(scenario.sample_time))
+    own = channel_response(loop_from_scenario(scenario), default_omega(sample_period(scenario)))
     write_csv(out / "frequency.csv", *own.rows())
     files = ["analysis.json", "frequency.csv"]
     if figures:

@@ -11,14 +11,19 @@ them as one line (exit status 2).
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import pathlib
+from typing import TYPE_CHECKING
 
 from wmr_adrc.errors import ConfigError
 
+if TYPE_CHECKING:
+    from wmr_adrc.planning import PlannerOptions, PlanningProblem
 
-def add_parser(subparsers):
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the ``plan`` subcommand on an ``argparse`` subparsers object."""
     p = subparsers.add_parser(
         "plan",
@@ -32,7 +37,7 @@ def add_parser(subparsers):
     return p
 
 
-def load_problem(file: str):
+def load_problem(file: str) -> tuple[PlanningProblem, PlannerOptions, str]:
     """``(problem, options, stem)`` for a scenario path or ``"paper"``."""
     from wmr_adrc.planning import PlannerOptions, paper_problem
     from wmr_adrc.scenario.planning_io import problem_from_config
@@ -74,7 +79,7 @@ def _jsonable(obj):
     return obj
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit status (0)."""
     from wmr_adrc.planning import plan
     from wmr_adrc.plotting.plan import plot_plan

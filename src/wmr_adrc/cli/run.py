@@ -2,21 +2,26 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.settings.physics import PLANT_KINDS
 
+if TYPE_CHECKING:
+    from wmr_adrc.settings import Scenario
+
 #: default bound on the memory of a run's records [GiB] (``--max-memory`` raises it)
 MAX_MEMORY_GIB = 1.0
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="simulate a scenario (built-in name or TOML file)")
     p.add_argument("scenario", help="built-in name (paper) or a TOML file")
     p.add_argument("--out", help="output directory (default out/NAME)")
@@ -42,7 +47,7 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
-def write_json(path: Path, data) -> None:
+def write_json(path: Path, data: Any) -> None:
     """Write JSON atomically (temporary file, then rename): never half-written."""
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
@@ -68,7 +73,7 @@ def results_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-def check_run_size(scenario, n_controllers: int, max_gib: float) -> None:
+def check_run_size(scenario: Scenario, n_controllers: int, max_gib: float) -> None:
     """Refuse a run whose records (every sample, every column, per controller) exceed ``max_gib``.
 
     Checked from the counts before anything is allocated or written: ``duration = 1e9``
@@ -103,7 +108,7 @@ def install(tmp: Path, out: Path) -> None:
         shutil.move(str(f), str(out / f.name))
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from wmr_adrc.plants import simulate_all
     from wmr_adrc.scenario import load_scenario, scenario_to_toml
 

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wmr_adrc.errors import ConfigError, WmrAdrcError
+
+if TYPE_CHECKING:
+    from wmr_adrc.batch import Study
 
 #: the estimate times a run of at most this duration [s] of the base scenario and scales it
 PROBE_SECONDS = 10.0
 
 
-def add_parser(sub):
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="run a parameter study (built-in name or study TOML file)")
     p.add_argument("study", help="built-in study (paper-robustness) or a study TOML file")
     p.add_argument("--out", help="output directory (default out/sweep-NAME)")
@@ -51,7 +56,7 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
-def estimate_wall_time(study, workers: int) -> float:
+def estimate_wall_time(study: Study, workers: int) -> float:
     """Seconds the study should take: one run of the base scenario per controller, timed here, x variants / workers.
 
     The second of two runs is timed (the first loads the compiled kernel). Variants that
@@ -77,7 +82,7 @@ def estimate_wall_time(study, workers: int) -> float:
     return per_variant * study.n_variants / max(1, min(workers, study.n_chunks))
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     import os
 
     from wmr_adrc.batch import load_study, run_study

@@ -14,14 +14,21 @@ predicted to, 2 on bad input.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wmr_adrc.errors import ConfigError
 
+if TYPE_CHECKING:
+    from wmr_adrc.analysis.tuning import TuningResult
+    from wmr_adrc.settings import Scenario
 
-def add_parser(sub):
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tune", help="recommend controller/observer bandwidths for a target error")
     p.add_argument("scenario", help="built-in name (paper) or a TOML file")
     p.add_argument("--target", type=float, required=True, help="target rmse_after [m]")
@@ -58,7 +65,7 @@ def _floats(key: str, text: str) -> list[float]:
     return vals
 
 
-def write_csv(path: Path, header, rows) -> None:
+def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -71,8 +78,10 @@ def _fmt(v, spec=".4g"):
     return "-" if v is None else format(v, spec)
 
 
-def report(result, scenario) -> str:
+def report(result: TuningResult, scenario: Scenario) -> str:
     """Plain-text summary: rounds, then predicted against measured for the recommendation."""
+    from wmr_adrc.simulation.setup import sample_period
+
     lines = [
         f"scenario {scenario.name}: sample_time {scenario.sample_time:g} s, observer {scenario.observer.kind} "
         f"({scenario.observer.form}), noise_xy {result.noise_xy:g} m"
@@ -110,7 +119,7 @@ def report(result, scenario) -> str:
     tau_m = None
     if m.get("tau_rmse_after_x") is not None:
         tau_m = math.hypot(m["tau_rmse_after_x"], m["tau_rmse_after_y"]) / math.sqrt(2)
-    wT = rec.observer_bandwidth * scenario.sample_time
+    wT = rec.observer_bandwidth * sample_period(scenario)
     lines += [
         f"recommendation: controller_bandwidth = {rec.controller_bandwidth:g}, "
         f"observer_bandwidth = {rec.observer_bandwidth:.4g}  (w_o T = {wT:.3g}"
@@ -132,7 +141,7 @@ def report(result, scenario) -> str:
     return "\n".join(lines)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from wmr_adrc.analysis.tuning import default_grids, tune, tuned_scenario
     from wmr_adrc.cli.run import write_json
     from wmr_adrc.scenario import load_scenario, scenario_to_toml

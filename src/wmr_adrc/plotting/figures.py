@@ -10,8 +10,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
+from wmr_adrc.planning.problem import PlanningProblem
 from wmr_adrc.plotting.canvas import figure, subplots
+from wmr_adrc.settings import Scenario
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLORS = {"fbtc": "tab:red", "fsmc": "tab:blue", "fbadrc": "tab:green"}
 LABELS = {"fbtc": "FBTC (23)", "fsmc": "FSMC (59)", "fbadrc": "FBADRC (47)"}
@@ -21,7 +27,7 @@ def _ref(results):
     return next(iter(results.values())).series
 
 
-def plot_tracking(results: dict, problem=None):
+def plot_tracking(results: dict, problem: PlanningProblem | None = None) -> Figure:
     """Fig. 1: paths (in the room, around the obstacles of ``problem``, if given), x(t), y(t), error(t)."""
     fig = figure((12, 7))
     gs = fig.add_gridspec(3, 2, width_ratios=[1.1, 1.4])
@@ -57,7 +63,7 @@ def plot_tracking(results: dict, problem=None):
     return fig
 
 
-def plot_disturbance(result):
+def plot_disturbance(result: Any) -> Figure:
     """Fig. 2: ESO estimate of tau_1, tau_2 against the true lumped disturbance (33)."""
     s = result.series
     fig, axs = subplots(2, 1, (9, 6), sharex=True)
@@ -72,7 +78,7 @@ def plot_disturbance(result):
     return fig
 
 
-def plot_inputs(results: dict):
+def plot_inputs(results: dict) -> Figure:
     """Control inputs v, w and the wheel speeds of each controller."""
     fig, axs = subplots(3, 1, (9, 8), sharex=True)
     for name, r in results.items():
@@ -93,7 +99,7 @@ def plot_inputs(results: dict):
     return fig
 
 
-def save_figures(results: dict, scenario, out: Path) -> list[Path]:
+def save_figures(results: dict, scenario: Scenario, out: Path) -> list[Path]:
     """Write tracking.png, disturbance.png (FBADRC) and inputs.png into ``out``."""
     out = Path(out)
     paths = []

@@ -10,11 +10,16 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 import numpy as np
 
 from wmr_adrc.plotting.canvas import subplots
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: curve name -> axis label
 CURVE_LABELS = {
@@ -30,10 +35,10 @@ CURVE_LABELS = {
 
 def plot_channel_response(
     responses: dict,
-    curves=("tau_hat/tau", "error/wind", "nu/noise"),
-    marks=(),
+    curves: Sequence[str] = ("tau_hat/tau", "error/wind", "nu/noise"),
+    marks: Sequence[float] = (),
     title: str = "Flat channel under FBADRC (sampled)",
-):
+) -> Figure:
     """Bode-style figure: one column per curve, magnitude above phase.
 
     Parameters
@@ -67,7 +72,7 @@ def plot_channel_response(
     return fig
 
 
-def plot_tradeoff(result, *, title: str | None = None):
+def plot_tradeoff(result: Any, *, title: str | None = None) -> Figure:
     """The tuner's trade-off: predicted rmse and noise gain against w_o, per gamma_c.
 
     ``result`` is a :class:`~wmr_adrc.analysis.tuning.TuningResult`.
@@ -118,7 +123,7 @@ def plot_tradeoff(result, *, title: str | None = None):
     return fig
 
 
-def plot_estimates(results: dict, axis: str = "x", window: tuple[float, float] | None = None):
+def plot_estimates(results: dict, axis: str = "x", window: tuple[float, float] | None = None) -> Figure:
     """Estimate against truth in time: tau_<axis> and tau_hat_<axis> of one run per observer.
 
     ``results`` maps an observer label to a recorded FBADRC

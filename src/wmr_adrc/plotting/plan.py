@@ -6,13 +6,21 @@ Plotting only reads a reference, its problem and report; it never plans.
 from __future__ import annotations
 
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wmr_adrc.planning.problem import PlanningProblem
+from wmr_adrc.planning.report import PlanReport
 from wmr_adrc.plotting.canvas import figure
+from wmr_adrc.trajectories.base import Reference
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 
-def draw_room_and_obstacles(ax, problem) -> None:
+def draw_room_and_obstacles(ax: Axes, problem: PlanningProblem) -> None:
     """Draw the room limits, the obstacles and their clearance margins of a planning problem."""
     from matplotlib.patches import Circle as CirclePatch
     from matplotlib.patches import FancyBboxPatch, Rectangle
@@ -39,7 +47,13 @@ def draw_room_and_obstacles(ax, problem) -> None:
         ax.annotate(o.name, o.center, ha="center", va="center", fontsize=8)
 
 
-def plot_plan(reference, problem, report=None, path=None, step: float = 0.01):
+def plot_plan(
+    reference: Reference,
+    problem: PlanningProblem,
+    report: PlanReport | dict | None = None,
+    path: str | pathlib.Path | None = None,
+    step: float = 0.01,
+) -> Figure:
     """Draw the plan figure; save it to ``path`` if given.
 
     Parameters

@@ -9,12 +9,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from wmr_adrc.plotting.canvas import subplots
 from wmr_adrc.plotting.figures import COLORS, LABELS
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+    from matplotlib.figure import Figure
 
 #: a parameter with more distinct values than this is binned (random sampling)
 MAX_LEVELS = 25
@@ -63,7 +69,9 @@ def _levels(x: np.ndarray):
     return idx, 0.5 * (edges[:-1] + edges[1:])
 
 
-def plot_heatmaps(table, xparam: str, yparam: str, metric: str = "rmse_after", controllers=None):
+def plot_heatmaps(
+    table: pa.Table, xparam: str, yparam: str, metric: str = "rmse_after", controllers: Sequence[str] | None = None
+) -> Figure:
     """Per controller: median ``metric`` over the (xparam, yparam) cells. Returns the Figure."""
     from matplotlib.patches import Rectangle
 
@@ -150,7 +158,7 @@ def _extent(c: np.ndarray):
     return c[0] - d[0] / 2, c[-1] + d[-1] / 2
 
 
-def plot_distribution(table, metric: str = "rmse_after", controllers=None):
+def plot_distribution(table: pa.Table, metric: str = "rmse_after", controllers: Sequence[str] | None = None) -> Figure:
     """Box plot of ``metric`` over the successful runs, and success rate, per controller."""
     ctrl = _col(table, "controller").astype(object)
     names = list(controllers) if controllers else list(dict.fromkeys(ctrl))
@@ -179,7 +187,7 @@ def plot_distribution(table, metric: str = "rmse_after", controllers=None):
     return fig
 
 
-def save_sweep_figures(table, study, out_dir) -> list[Path]:
+def save_sweep_figures(table: pa.Table, study: Any, out_dir: str | Path) -> list[Path]:
     """Write ``heatmap.png`` (when the study names two parameters) and ``distribution.png``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

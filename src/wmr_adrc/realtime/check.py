@@ -25,7 +25,8 @@ import numpy as np
 
 from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.realtime.controller import RealtimeController
-from wmr_adrc.simulation.setup import initial_condition
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import initial_condition, sample_period
 from wmr_adrc.simulation.simulator import simulate
 
 
@@ -37,7 +38,7 @@ def _fail(check: str, k: int, detail: str) -> None:
     raise ContractError(f"{check}: sample {k}: {detail}")
 
 
-def check_controller(scenario, controller: str, *, samples: int = 400, rtol: float = 1e-12) -> None:
+def check_controller(scenario: Scenario, controller: str, *, samples: int = 400, rtol: float = 1e-12) -> None:
     """Check the contract of ``controller`` on ``scenario`` (see the module docstring) over ``samples`` samples.
 
     ``scenario`` must have a perfect sensor (the comparison with ``simulate`` feeds the
@@ -48,7 +49,7 @@ def check_controller(scenario, controller: str, *, samples: int = 400, rtol: flo
     n = min(samples, len(rec["t"]))
     ic = initial_condition(scenario)
     a = scenario.actuator
-    T = scenario.sample_time
+    T = sample_period(scenario)
     W = math.inf if a.max_wheel_speed is None else a.max_wheel_speed
     A = math.inf if a.max_wheel_accel is None else a.max_wheel_accel
     max_v = math.inf if a.max_v is None else a.max_v

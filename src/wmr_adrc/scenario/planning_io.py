@@ -22,6 +22,7 @@ from wmr_adrc.planning import (
     Room,
     plan,
 )
+from wmr_adrc.robot.params import Robot
 from wmr_adrc.trajectories.bspline import BSplineReference
 from wmr_adrc.validation import number
 
@@ -99,7 +100,9 @@ def _obstacles(raw) -> tuple:
     return tuple(out)
 
 
-def problem_from_config(section: dict, duration: float, robot=None) -> tuple[PlanningProblem, PlannerOptions]:
+def problem_from_config(
+    section: dict, duration: float, robot: Robot | None = None
+) -> tuple[PlanningProblem, PlannerOptions]:
     """Planning problem and options from a ``[reference] kind = "optimal"`` table.
 
     See :func:`reference_from_config` for the keys. ``robot`` (a
@@ -142,7 +145,9 @@ def problem_from_config(section: dict, duration: float, robot=None) -> tuple[Pla
     return PlanningProblem(**kw), PlannerOptions(**opt_kw)
 
 
-def reference_from_config(section: dict, duration: float, base_dir: pathlib.Path, robot=None) -> BSplineReference:
+def reference_from_config(
+    section: dict, duration: float, base_dir: pathlib.Path, robot: Robot | None = None
+) -> BSplineReference:
     """The reference of a ``[reference]`` table with ``kind = "optimal"`` or ``kind = "spline"``.
 
     ``kind = "spline"``: only ``file`` (path to a JSON spline written by the planner or
