@@ -36,8 +36,8 @@ from numba import njit
 
 from results import add_arguments, run_and_save
 from wmr_adrc.batch import run_study, study_from_table
-from wmr_adrc.batch.engine import _run_packed
-from wmr_adrc.batch.study import apply_overrides
+from wmr_adrc.batch.driver import run_packed
+from wmr_adrc.batch.overrides import apply_overrides
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.scenario import scenario_from_dict
 from wmr_adrc.simulation import simulate
@@ -236,7 +236,7 @@ def measure(args) -> dict:
     # thread, best of 5 (thread CPU time)
     b = VariantBuilder(study.base, study.base_dir, study.controllers)
     chunk = [(b.build(study.overrides(v)), 0) for v in study.variant_values(range(min(50, study.n_variants)))]
-    best = min(_cpu(lambda: _run_packed(chunk)) for _ in range(5)) / len(chunk)
+    best = min(_cpu(lambda: run_packed(chunk)) for _ in range(5)) / len(chunk)
     build = _cpu(lambda: [b.build(study.overrides(v)) for v in vals[:50]]) / min(50, n_loop)
 
     workers = args.workers or len(os.sched_getaffinity(0))

@@ -14,8 +14,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from wmr_adrc.batch import load_study, read_results, run_study, run_variants, study_from_table
-from wmr_adrc.batch.engine import METRIC_COLUMNS
-from wmr_adrc.batch.study import apply_overrides
+from wmr_adrc.batch.chunk import METRIC_COLUMNS
+from wmr_adrc.batch.overrides import apply_overrides
 from wmr_adrc.cli.main import main
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario import load_scenario, scenario_from_dict, scenario_to_dict

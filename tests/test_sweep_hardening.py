@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wmr_adrc.batch import study as study_mod
-from wmr_adrc.batch.study import MAX_RUNS, load_study, study_from_table, study_size
+from wmr_adrc.batch.bounds import MAX_RUNS, study_size
+from wmr_adrc.batch.study import load_study, study_from_table
 from wmr_adrc.cli.main import main
 from wmr_adrc.errors import ConfigError
 
@@ -86,7 +87,7 @@ def test_local_dask_cluster_opens_no_dashboard():
     pytest.importorskip("dask.distributed")
     import socket
 
-    from wmr_adrc.batch.engine import _dask_connect
+    from wmr_adrc.batch.executors import dask_connect
 
     with socket.socket() as busy:  # the dashboard's default port is taken
         try:
@@ -96,7 +97,7 @@ def test_local_dask_cluster_opens_no_dashboard():
             pass  # already taken by someone else: the same situation
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            client, cluster = _dask_connect(None, 1)
+            client, cluster = dask_connect(None, 1)
             try:
                 assert not any("8787" in str(w.message) for w in caught)
                 assert "status" not in str(cluster.scheduler.http_application.applications)

@@ -1,19 +1,26 @@
 """Robustness studies at scale: many scenario variants on the one compiled kernel.
 
-- :mod:`wmr_adrc.batch.study`: study files (TOML), varied parameters, variants.
+Bottom to top (each imports only those above it):
+
+- :mod:`wmr_adrc.batch.overrides`: dotted scenario keys, variants as overrides of a
+  validated base scenario.
+- :mod:`wmr_adrc.batch.params`: varied parameters (grids, random draws).
+- :mod:`wmr_adrc.batch.bounds`: bounds on a study's size and work.
+- :mod:`wmr_adrc.batch.study`: study files (TOML), :class:`Study` and its variants.
 - :mod:`wmr_adrc.batch.variants`: cheap building of the kernel arrays per variant.
-- :mod:`wmr_adrc.batch.engine`: the compiled batch driver, local threads or a Dask
-  cluster, chunked Parquet output with resume, summaries.
+- :mod:`wmr_adrc.batch.driver`: the compiled batch driver.
+- :mod:`wmr_adrc.batch.chunk`: one chunk run into a table of one row per run.
+- :mod:`wmr_adrc.batch.store`: the output directory, chunked Parquet with resume.
+- :mod:`wmr_adrc.batch.executors`: local threads or a Dask cluster.
+- :mod:`wmr_adrc.batch.summary`: the text summary of the results.
+- :mod:`wmr_adrc.batch.engine`: :func:`run_study` and :func:`run_variants`.
 """
 
-from wmr_adrc.batch.engine import (
-    StudyResult,
-    read_results,
-    run_study,
-    run_variants,
-    summary_table,
-)
-from wmr_adrc.batch.study import BUILTIN_STUDIES, Param, Study, load_study, study_from_table
+from wmr_adrc.batch.engine import StudyResult, run_study, run_variants
+from wmr_adrc.batch.params import Param
+from wmr_adrc.batch.store import read_results
+from wmr_adrc.batch.study import BUILTIN_STUDIES, Study, load_study, study_from_table
+from wmr_adrc.batch.summary import summary_table
 
 __all__ = [
     "BUILTIN_STUDIES",

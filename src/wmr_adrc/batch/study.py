@@ -42,130 +42,26 @@ variant runs with every controller (paired comparison). Run number
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
-import re
-import threading
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from wmr_adrc.batch.bounds import check_size, check_steps, study_size
+from wmr_adrc.batch.overrides import BUILD_LOCK, apply_overrides, base_scenario, touches_reference
+from wmr_adrc.batch.params import Param, parse_param
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario.io import BUILTIN, read_toml, scenario_from_dict
 from wmr_adrc.settings import scenario_to_dict
 from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS
-from wmr_adrc.validation import integer, number
+from wmr_adrc.validation import integer
 
 BUILTIN_STUDIES = ("paper-robustness",)
-KINDS = ("values", "range", "uniform", "normal")
-RANDOM_KINDS = ("uniform", "normal")
-#: columns of the results table that a parameter name may not take
-RESERVED = ("run", "variant", "sample", "controller", "status", "t_fail", "error", *METRIC_KEYS, *TAU_KEYS)
-_SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
-
-
-# ------------------------------------------------------------------ dotted keys
-@functools.lru_cache(maxsize=4096)
-def parse_key(key: str) -> tuple:
-    """``"reference.goal[1]"`` -> ``("reference", "goal", 1)``; ConfigError if malformed."""
-    if not isinstance(key, str) or not key:
-        raise ConfigError(f"param key: must be a dotted scenario key, got {key!r}")
-    out: list = []
-    for seg in key.split("."):
-        m = _SEGMENT.match(seg)
-        if not m:
-            raise ConfigError(f"{key}: not a dotted scenario key (e.g. slip.mu_t, reference.goal[1])")
-        out.append(m.group(1))
-        out.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
-    if out[0] in ("name", "controllers"):
-        raise ConfigError(f"{key}: cannot be varied (controllers are the study's `controllers` list)")
-    return tuple(out)
-
-
-def set_key(d: dict, path: tuple, value, key: str = ""):
-    """A copy of ``d`` with ``value`` at ``path``; only the tables and lists on the path are copied."""
-    head = path[0]
-    if isinstance(head, int):
-        if not isinstance(d, list) or head >= len(d):
-            raise ConfigError(f"{key}: index {head} out of range (the scenario's value is {d!r})")
-        out = list(d)
-    else:
-        if not isinstance(d, dict):
-            raise ConfigError(f"{key}: {head!r} is not inside a table (the scenario's value is {d!r})")
-        out = dict(d)
-    if len(path) == 1:
-        out[head] = value
-        return out
-    if isinstance(head, str) and head not in out:
-        out[head] = {}
-    out[head] = set_key(out[head], path[1:], value, key)
-    return out
-
-
-#: the keys whose change needs the reference rebuilt
-REFERENCE_KEYS = ("reference", "duration", "sample_time")
-
-#: building references (the CasADi planner is not thread-safe) happens one at a time
-BUILD_LOCK = threading.RLock()
-#: per-process cache of validated base scenarios (see :func:`base_scenario`), keyed by the
-#: base dict, its directory and, for a reference built in code, the scenario object; at most
-#: 8 are kept (oldest dropped); guarded by BUILD_LOCK.
-_BASES: dict = {}
-
-
-def touches_reference(keys) -> bool:
-    return any(parse_key(k)[0] in REFERENCE_KEYS for k in keys)
-
-
-def base_scenario(base: dict, base_dir, scenario=None):
-    """The validated Scenario of a base dict, built once per process (``scenario``: register this one)."""
-    # a code-built reference (no table in ``base``): only this very object is it
-    own = id(scenario) if "reference" not in base and scenario is not None else 0
-    key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir), own)
-    with BUILD_LOCK:
-        s = _BASES.get(key)
-        if s is None:
-            if len(_BASES) >= 8:
-                _BASES.pop(next(iter(_BASES)))
-            s = _BASES[key] = scenario if scenario is not None else scenario_from_dict(base, Path(base_dir))
-    return s
-
-
-def apply_overrides(base: dict, overrides: dict) -> dict:
-    """``base`` with every ``{dotted key: value}`` of ``overrides`` set."""
-    d = base
-    for key, value in overrides.items():
-        d = set_key(d, parse_key(key), value, key)
-    return d
-
-
-# ------------------------------------------------------------------ the study
-@dataclass(frozen=True)
-class Param:
-    """One varied parameter: its column name, the keys it sets and how it varies.
-
-    kind : "values" | "range" (grids) or "uniform" | "normal" (random, ``spec`` = (a, b)).
-    values : the grid values (``range`` expanded), empty for random parameters.
-    """
-
-    name: str
-    keys: tuple[str, ...]
-    kind: str
-    values: tuple = ()
-    spec: tuple[float, float] = (0.0, 0.0)
-
-    @property
-    def random(self) -> bool:
-        return self.kind in RANDOM_KINDS
-
-    @property
-    def numeric(self) -> bool:
-        return self.random or all(isinstance(v, int | float) and not isinstance(v, bool) for v in self.values)
 
 
 @dataclass(frozen=True)
@@ -282,56 +178,6 @@ class Study:
         return {k: v for p, v in zip(self.params, values) for k in p.keys}
 
 
-def _param(i: int, d: dict, where: str) -> Param:
-    if not isinstance(d, dict):
-        raise ConfigError(f"{where}param[{i}]: must be a table ([[param]])")
-    allowed = ("name", "key", "keys", *KINDS)
-    for k in d:
-        if k not in allowed:
-            raise ConfigError(f"{where}param[{i}].{k}: unknown key (allowed: {', '.join(allowed)})")
-    if ("key" in d) == ("keys" in d):
-        raise ConfigError(f'{where}param[{i}]: give exactly one of key = "..." or keys = [...]')
-    keys = [d["key"]] if "key" in d else d["keys"]
-    if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
-        raise ConfigError(f"{where}param[{i}].keys: must be a non-empty list of dotted keys")
-    for k in keys:
-        try:
-            parse_key(k)
-        except ConfigError as exc:
-            raise ConfigError(f"{where}param[{i}].keys: {exc}") from None
-    name = d.get("name", keys[0])
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"{where}param[{i}].name: must be a non-empty string")
-    if name in RESERVED:
-        raise ConfigError(f"{where}param[{i}].name: {name!r} is a column of the results; choose another name")
-    kinds = [k for k in KINDS if k in d]
-    if len(kinds) != 1:
-        raise ConfigError(f"{where}param {name}: give exactly one of {', '.join(KINDS)}")
-    kind = kinds[0]
-    val = d[kind]
-    key = f"{where}param {name}.{kind}"
-    if kind == "values":
-        if not isinstance(val, list) or not val:
-            raise ConfigError(f"{key}: must be a non-empty list")
-        return Param(name, tuple(keys), kind, tuple(val))
-    if kind == "range":
-        if not isinstance(val, list) or len(val) != 3:
-            raise ConfigError(f"{key}: must be [start, stop, num], got {val!r}")
-        a, b = number(f"{key}[0]", val[0]), number(f"{key}[1]", val[1])
-        n = val[2]
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ConfigError(f"{key}[2]: num must be an integer >= 1, got {n!r}")
-        return Param(name, tuple(keys), kind, tuple(float(x) for x in np.linspace(a, b, n)))
-    if not isinstance(val, list) or len(val) != 2:
-        raise ConfigError(f"{key}: must be [{'low, high' if kind == 'uniform' else 'mean, std'}], got {val!r}")
-    a, b = number(f"{key}[0]", val[0]), number(f"{key}[1]", val[1])
-    if kind == "uniform" and not b >= a:
-        raise ConfigError(f"{key}: high must be >= low, got {val!r}")
-    if kind == "normal" and b < 0:
-        raise ConfigError(f"{key}: std must be >= 0, got {val!r}")
-    return Param(name, tuple(keys), kind, (), (a, b))
-
-
 STUDY_KEYS = (
     "name",
     "scenario",
@@ -345,94 +191,8 @@ STUDY_KEYS = (
     "max_runs",
     "max_steps",
 )
-#: default bound on a study's runs (variants x controllers); raise it with ``max_runs`` or ``--max-runs``
-MAX_RUNS = 1_000_000
-#: bytes a run takes in memory, an estimate: its results row (about 30 columns) and its share of the draws
-RUN_BYTES = 512
-#: default bound on a study's controller samples (runs x samples per run): about 2 h at 13 M steps/s
-MAX_STEPS = 10**11
-
-
-def study_size(d: dict, n_controllers: int, where: str = "") -> tuple[int, int]:
-    """``(variants, runs)`` of a study table from the counts alone, before any value is built or checked.
-
-    Cheap on any input: a ``range`` contributes its ``num``, ``values`` its length, random
-    parameters nothing; times ``samples``. Malformed entries count 1 (their own check
-    reports them later).
-    """
-    n = 1
-    for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
-        if not isinstance(q, dict):
-            continue
-        if isinstance(q.get("range"), list) and len(q["range"]) == 3:
-            num = q["range"][2]
-            if isinstance(num, int) and not isinstance(num, bool) and num > 0:
-                n *= num
-        elif isinstance(q.get("values"), list) and q["values"]:
-            n *= len(q["values"])
-    samples = d.get("samples", 1)
-    if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0:
-        n *= samples
-    return n, n * n_controllers
-
-
-def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "") -> int:
-    """Refuse a study of more than ``max_runs`` runs (default :data:`MAX_RUNS`); returns the bound used.
-
-    The bound is checked from the counts (:func:`study_size`) before anything is
-    expanded, validated or written, so a study of 10^9 runs is refused at once.
-    """
-    key_bound = d.get("max_runs")
-    bound = MAX_RUNS if max_runs is None else max_runs
-    if max_runs is None and key_bound is not None:
-        bound = integer(f"{where}max_runs", key_bound, minimum=1)
-    variants, runs = study_size(d, n_controllers, where)
-    if runs > bound:
-        raise ConfigError(
-            f"{where}study size: {variants:,} variants x {n_controllers} controllers = {runs:,} runs "
-            f"(about {runs * RUN_BYTES / 2**30:.3g} GiB of results) exceeds max_runs = {bound:,}; "
-            f"raise it with max_runs = N in the study file or --max-runs N"
-        )
-    return bound
-
 
 OUTPUT_KEYS = ("metric", "heatmap", "record", "decimate")
-
-
-def study_steps(d: dict, runs: int, scn) -> int:
-    """Controller samples of the whole study, from the base scenario (the longest varied duration counts)."""
-    duration, T = scn.duration, scn.sample_time
-    for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
-        if not isinstance(q, dict):
-            continue
-        keys = [q["key"]] if "key" in q else q.get("keys", [])
-        keys = keys if isinstance(keys, list) else []
-        vals: list = []
-        if isinstance(q.get("values"), list):
-            vals = q["values"]
-        elif isinstance(q.get("range"), list):
-            vals = q["range"][:2]
-        nums = [v for v in vals if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)]
-        if "duration" in keys and nums:
-            duration = max(duration, max(nums))
-        if "sample_time" in keys and nums and min(nums) > 0:
-            T = min(T, min(nums))
-    return runs * (int(duration / T) + 1)
-
-
-def check_steps(d: dict, runs: int, scn, max_steps: int | None, where: str = "") -> None:
-    """Refuse a study of more than ``max_steps`` controller samples (default :data:`MAX_STEPS`)."""
-    bound = MAX_STEPS if max_steps is None else max_steps
-    if max_steps is None and d.get("max_steps") is not None:
-        bound = integer(f"{where}max_steps", d["max_steps"], minimum=1)
-    steps = study_steps(d, runs, scn)
-    if steps > bound:
-        hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
-        raise ConfigError(
-            f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples = "
-            f"{steps:.3g} steps exceeds max_steps = {bound:.3g} (about {hours:.3g} h at 13 M "
-            f"steps/s); raise it with max_steps = N in the study file or --max-steps N"
-        )
 
 
 def study_from_table(
@@ -482,7 +242,7 @@ def study_from_table(
     plist = d.get("param", [])
     if not isinstance(plist, list):
         raise ConfigError(f"{where}param: must be an array of tables ([[param]])")
-    params = tuple(_param(i, p, where) for i, p in enumerate(plist))
+    params = tuple(parse_param(i, p, where) for i, p in enumerate(plist))
     names = [p.name for p in params]
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}param: two parameters named {next(n for n in names if names.count(n) > 1)!r}")
@@ -626,18 +386,9 @@ def load_study(source: str | Path, max_runs: int | None = None, max_steps: int |
 
 __all__ = [
     "BUILTIN_STUDIES",
-    "MAX_RUNS",
-    "MAX_STEPS",
-    "check_size",
-    "check_steps",
-    "study_size",
-    "Param",
     "Study",
-    "apply_overrides",
     "builtin_study_path",
     "load_study",
-    "parse_key",
-    "set_key",
     "study_from_dict",
     "study_from_table",
 ]

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_adrc.batch.study import BUILD_LOCK, REFERENCE_KEYS, apply_overrides, base_scenario, touches_reference
+from wmr_adrc.batch.overrides import BUILD_LOCK, REFERENCE_KEYS, apply_overrides, base_scenario, touches_reference
 from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.scenario.io import scenario_from_dict
 from wmr_adrc.simulation.setup import (

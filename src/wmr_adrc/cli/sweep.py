@@ -57,7 +57,7 @@ def estimate_wall_time(study, workers: int) -> float:
     The second of two runs is timed (the first loads the compiled kernel). Variants that
     change the duration or rebuild the reference (a planned one) take longer or shorter.
     """
-    from wmr_adrc.batch.study import base_scenario
+    from wmr_adrc.batch.overrides import base_scenario
     from wmr_adrc.simulation import simulate
 
     base = base_scenario(study.base, study.base_dir)

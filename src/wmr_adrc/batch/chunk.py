@@ -1,0 +1,97 @@
+"""One chunk of a study: its variants built, run on the compiled driver, as a table of one row per run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow as pa
+
+from wmr_adrc.batch.driver import record_run, run_packed
+from wmr_adrc.batch.study import Study
+from wmr_adrc.batch.variants import VariantBuilder
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
+
+METRIC_COLUMNS = (*METRIC_KEYS, *TAU_KEYS)
+
+
+#: per-process cache of one study's random draws (Monte Carlo samples), keyed by the study's
+#: fingerprint; it holds the last study only (a new study clears it). Threads of one process
+#: share it; a race computes the same draws twice, never different ones.
+_DRAWS: dict = {}
+
+
+def _draws(study: Study) -> np.ndarray:
+    """The study's random draws, computed once per process (threads may race: both compute the same)."""
+    key = study.fingerprint()
+    d = _DRAWS.get(key)
+    if d is None:
+        d = study.draws()
+        _DRAWS.clear()
+        _DRAWS[key] = d
+    return d
+
+
+def _param_column(p, values: list):
+    if p.numeric:
+        return pa.array([float(v) for v in values], pa.float64())
+    return pa.array([v if isinstance(v, str) else json.dumps(v) for v in values], pa.string())
+
+
+def run_chunk(study: Study, builder: VariantBuilder, chunk: int) -> tuple[pa.Table, dict]:
+    """Build and run one chunk; returns (rows table, {run: decimated series})."""
+    vpc = study.variants_per_chunk
+    v0 = chunk * vpc
+    variants = range(v0, min(study.n_variants, v0 + vpc))
+    values = study.variant_values(variants, _draws(study))
+    nc = len(study.controllers)
+    built = [builder.build(study.overrides(vals)) for vals in values]
+    runs = [(var, c) for var in built if not isinstance(var, str) for c in range(nc)]
+    M = run_packed(runs)
+    cols: dict = {"run": [], "variant": [], "sample": [], "controller": [], "status": [], "t_fail": [], "error": []}
+    mcols: dict = {k: [] for k in METRIC_COLUMNS}
+    pvals: list = [[] for _ in study.params]
+    series = {}
+    j = 0
+    for v, vals, var in zip(variants, values, built):
+        for c, name in enumerate(study.controllers):
+            run = v * nc + c
+            cols["run"].append(run)
+            cols["variant"].append(v)
+            cols["sample"].append(v % study.samples)
+            cols["controller"].append(name)
+            for i, x in enumerate(vals):
+                pvals[i].append(x)
+            if isinstance(var, str):
+                cols["status"].append("invalid")
+                cols["t_fail"].append(None)
+                cols["error"].append(var)
+                for k in METRIC_COLUMNS:
+                    mcols[k].append(None)
+                continue
+            met = metrics_from_accumulators(M[j], name)
+            j += 1
+            cols["status"].append(met["status"])
+            cols["t_fail"].append(met["t_fail"])
+            cols["error"].append(None)
+            for k in METRIC_COLUMNS:
+                mcols[k].append(met.get(k))
+            if run in study.record:
+                series[run] = record_run(var, c, study.decimate)
+    arrays = {
+        "run": pa.array(cols["run"], pa.int64()),
+        "variant": pa.array(cols["variant"], pa.int64()),
+        "sample": pa.array(cols["sample"], pa.int64()),
+        "controller": pa.array(cols["controller"], pa.string()),
+    }
+    for p, vals in zip(study.params, pvals):
+        arrays[p.name] = _param_column(p, vals)
+    arrays["status"] = pa.array(cols["status"], pa.string())
+    arrays["t_fail"] = pa.array(cols["t_fail"], pa.float64())
+    for k in METRIC_COLUMNS:
+        arrays[k] = pa.array(mcols[k], pa.float64())
+    arrays["error"] = pa.array(cols["error"], pa.string())
+    return pa.table(arrays), series
+
+
+__all__ = ["METRIC_COLUMNS", "run_chunk"]

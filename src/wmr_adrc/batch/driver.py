@@ -1,0 +1,171 @@
+"""The compiled batch driver: many closed loops in one ``nogil`` call of the kernel.
+
+:func:`run_many` calls :func:`wmr_adrc.simulation.kernel.run_closed_loop` once per run,
+exactly as :func:`~wmr_adrc.simulation.simulate` does for one; :func:`run_packed` stacks
+built variants (:class:`~wmr_adrc.batch.variants.Variant`) into its arrays, one compiled
+call per observer order; :func:`record_run` re-runs one with its time series recorded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wmr_adrc.jit import njit
+from wmr_adrc.simulation import kernel as K
+
+
+@njit(cache=True, nogil=True)
+def run_many(
+    SP,
+    SI,
+    CP,
+    CS,
+    REF,
+    ref_id,
+    SIGX,
+    SIGY,
+    DTAB,
+    dtab_id,
+    NOISE,
+    noise_id,
+    noise_rows,
+    OP,
+    OQ,
+    OPHI,
+    OGNU,
+    OGY,
+    OTAU,
+    obs_id,
+    M,
+):
+    """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[len(kernel.M)]).
+
+    Per run i: ``SP[i]``, ``SI[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
+    ``SIGY[i]``; the shared arrays by index: reference ``REF[ref_id[i]]``, disturbance
+    table ``DTAB[dtab_id[i]]``, sensor noise ``NOISE[noise_id[i], :noise_rows[i]]``
+    (0 rows: noise-free), observer ``O*[obs_id[i]]``. Each run is one call of
+    :func:`~wmr_adrc.simulation.kernel.run_closed_loop`, metrics only.
+    """
+    rec = np.zeros((0, len(K.REC)))
+    for i in range(SP.shape[0]):
+        o = obs_id[i]
+        K.run_closed_loop(
+            SP[i],
+            SI[i],
+            CP[i],
+            CS[i].copy(),
+            REF[ref_id[i]],
+            SIGX[i],
+            SIGY[i],
+            DTAB[dtab_id[i]],
+            NOISE[noise_id[i], : noise_rows[i]],
+            (OP[o], OQ[o], OPHI[o], OGNU[o], OGY[o], OTAU[o]),
+            rec,
+            M[i],
+        )
+
+
+def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
+    """Stack arrays of equal ndim, zero-padded to the largest shape, C-contiguous float64."""
+    shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
+    out = np.full((len(arrays), *shape), fill)
+    for i, a in enumerate(arrays):
+        out[(i, *[slice(0, n) for n in a.shape])] = a  # type: ignore[index]
+    return out
+
+
+def run_packed(runs: list) -> np.ndarray:
+    """``runs`` = list of (Variant, controller index): run them all, return M (n, M_SIZE)."""
+    M = np.zeros((len(runs), len(K.M)))
+    orders = sorted({var.obs.order for var, _ in runs})
+    for n in orders:  # one compiled batch per observer order (the arrays stack by shape)
+        idx = [i for i, (var, _) in enumerate(runs) if var.obs.order == n]
+        M[idx] = _run_same_order([runs[i] for i in idx])
+    return M
+
+
+def _run_same_order(runs: list) -> np.ndarray:
+    refs: dict = {}
+    dtabs: dict = {}
+    obss: dict = {}
+    noises: dict = {}
+    for var, _ in runs:
+        refs.setdefault(var.ref_key, var.ref)
+        dtabs.setdefault(var.dtab_key, var.dtab)
+        obss.setdefault(var.obs_key, var.obs)
+        noises.setdefault(var.noise_key, var.noise)
+    rk, dk, ok, nk = list(refs), list(dtabs), list(obss), list(noises)
+    ri = {k: i for i, k in enumerate(rk)}
+    di = {k: i for i, k in enumerate(dk)}
+    oi = {k: i for i, k in enumerate(ok)}
+    ni = {k: i for i, k in enumerate(nk)}
+    n = len(runs)
+    SP = np.ascontiguousarray([v.sp for v, _ in runs])
+    SI = np.ascontiguousarray([v.si for v, _ in runs], dtype=np.int64)
+    CP = np.ascontiguousarray([v.cps[c] for v, c in runs])
+    CS = _stack([v.cs for v, _ in runs])
+    SIGX = _stack([v.sigx for v, _ in runs])
+    SIGY = _stack([v.sigy for v, _ in runs])
+    REF = _stack([refs[k] for k in rk])
+    DTAB = _stack([dtabs[k] if dtabs[k].shape[0] else np.zeros((1, *dtabs[k].shape[1:])) for k in dk])
+    obs = [obss[k] for k in ok]
+    OP, OQ, OPHI, OGNU, OGY, OTAU = (
+        np.ascontiguousarray([getattr(o, f) for o in obs]) for f in ("P", "q", "Phi", "g_nu", "g_y", "tau_out")
+    )
+    ref_id = np.array([ri[v.ref_key] for v, _ in runs], dtype=np.int64)
+    dtab_id = np.array([di[v.dtab_key] for v, _ in runs], dtype=np.int64)
+    obs_id = np.array([oi[v.obs_key] for v, _ in runs], dtype=np.int64)
+    NOISE = _stack([noises[k] if noises[k].shape[0] else np.zeros((1, 3)) for k in nk])
+    noise_id = np.array([ni[v.noise_key] for v, _ in runs], dtype=np.int64)
+    noise_rows = np.array([v.noise.shape[0] for v, _ in runs], dtype=np.int64)
+    M = np.zeros((n, len(K.M)))
+    run_many(
+        SP,
+        SI,
+        CP,
+        CS,
+        REF,
+        ref_id,
+        SIGX,
+        SIGY,
+        DTAB,
+        dtab_id,
+        NOISE,
+        noise_id,
+        noise_rows,
+        OP,
+        OQ,
+        OPHI,
+        OGNU,
+        OGY,
+        OTAU,
+        obs_id,
+        M,
+    )
+    return M
+
+
+def record_run(var, c: int, decimate: int) -> dict:
+    """Re-run one run with the record array (same kernel) and keep every ``decimate``-th sample."""
+    N = int(var.si[K.SI.n_samples])
+    rec = np.zeros((N, len(K.REC)))
+    m = np.zeros(len(K.M))
+    K.run_closed_loop(
+        var.sp,
+        var.si,
+        var.cps[c],
+        var.cs.copy(),
+        var.ref,
+        var.sigx,
+        var.sigy,
+        var.dtab,
+        var.noise,
+        var.obs.as_tuple(),
+        rec,
+        m,
+    )
+    n = int(m[K.M.ndone])
+    return {col: rec[:n:decimate, i].copy() for i, col in enumerate(K.REC_COLUMNS)}
+
+
+__all__ = ["record_run", "run_many", "run_packed"]

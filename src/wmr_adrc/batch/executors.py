@@ -1,0 +1,115 @@
+"""Where chunks run: a pool of local threads, or a ``dask.distributed`` cluster.
+
+``local`` runs chunks on a pool of threads (the kernel releases the GIL, so ``workers``
+threads use ``workers`` cores; building the next chunk overlaps the kernel of the current
+one); ``dask`` submits them to a ``dask.distributed`` scheduler (an existing cluster by
+address, or a local one started for the study). Both yield ``(chunk, table, series)`` as
+chunks finish.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+from wmr_adrc.batch.chunk import run_chunk
+from wmr_adrc.batch.study import Study, study_from_dict
+from wmr_adrc.batch.variants import VariantBuilder
+from wmr_adrc.errors import ConfigError
+
+
+def resolve_workers(workers: int | None) -> int:
+    if workers is None:
+        return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    if workers < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {workers}")
+    return int(workers)
+
+
+#: per-worker-process cache of VariantBuilders on a Dask cluster, keyed by (study fingerprint,
+#: thread): a builder keeps the study's shared references, observers and tables between the
+#: chunks a worker runs; at most 8 are kept (oldest dropped), since a long-lived cluster
+#: serves many studies.
+_BUILDERS: dict = {}
+
+
+def _dask_chunk(study_dict: dict, chunk: int):
+    """Task run on a Dask worker: one chunk, its builder cached per worker process and thread."""
+    study = study_from_dict(study_dict)
+    key = (study.fingerprint(), threading.get_ident())
+    b = _BUILDERS.get(key)
+    if b is None:
+        if len(_BUILDERS) >= 8:  # a long-lived cluster serves many studies: keep the recent builders
+            _BUILDERS.pop(next(iter(_BUILDERS)), None)
+        b = _BUILDERS[key] = VariantBuilder(study.base, study.base_dir, study.controllers)
+    return chunk, *run_chunk(study, b, chunk)
+
+
+def local_chunks(study: Study, todo: list[int], workers: int):
+    """Yield (chunk, table, series) as chunks finish, on ``workers`` threads."""
+    local = threading.local()
+
+    def job(chunk):
+        if not hasattr(local, "b"):
+            local.b = VariantBuilder(study.base, study.base_dir, study.controllers)
+        return chunk, *run_chunk(study, local.b, chunk)
+
+    ex = ThreadPoolExecutor(max_workers=workers)
+    try:
+        pending = set()
+        it = iter(todo)
+        # keep a bounded number of chunks in flight (memory stays O(workers x chunk))
+        for chunk in it:
+            pending.add(ex.submit(job, chunk))
+            if len(pending) >= 2 * workers:
+                break
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                yield f.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(ex.submit(job, nxt))
+    finally:  # on an error or an interrupt: drop the queued chunks, finish the running ones
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def dask_connect(scheduler: str | None, workers: int):
+    """(client, cluster or None): the scheduler at ``scheduler``, or a LocalCluster of ``workers`` processes."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as exc:  # pragma: no cover - dask[distributed] is a dependency
+        raise ConfigError(f"--engine dask: dask.distributed is not installed ({exc})") from None
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except OSError as exc:
+            raise ConfigError(f"--scheduler: cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
+    # no dashboard, and its HTTP server (started anyway, dask/distributed#7207) on a free port, not 8787
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+    )
+    return Client(cluster), cluster
+
+
+def dask_chunks(study: Study, todo: list[int], client, cluster):
+    from dask.distributed import as_completed
+
+    try:
+        sd = study.to_dict()
+        futs = client.map(_dask_chunk, [sd] * len(todo), todo, pure=False)
+        for f in as_completed(futs):
+            yield f.result()
+            f.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+__all__ = ["dask_chunks", "dask_connect", "local_chunks", "resolve_workers"]

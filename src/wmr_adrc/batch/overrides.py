@@ -1,0 +1,104 @@
+"""Variants as overrides of a base scenario: dotted keys, setting them, the validated base.
+
+Keys are dotted paths into the scenario table (``slip.mu_t``,
+``disturbance.x.amplitude``, ``initial.x``, ``gains.observer_bandwidth``,
+``reference.goal[1]`` for a list element...).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import re
+import threading
+from pathlib import Path
+
+from wmr_adrc.errors import ConfigError
+from wmr_adrc.scenario.io import scenario_from_dict
+
+_SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+@functools.lru_cache(maxsize=4096)
+def parse_key(key: str) -> tuple:
+    """``"reference.goal[1]"`` -> ``("reference", "goal", 1)``; ConfigError if malformed."""
+    if not isinstance(key, str) or not key:
+        raise ConfigError(f"param key: must be a dotted scenario key, got {key!r}")
+    out: list = []
+    for seg in key.split("."):
+        m = _SEGMENT.match(seg)
+        if not m:
+            raise ConfigError(f"{key}: not a dotted scenario key (e.g. slip.mu_t, reference.goal[1])")
+        out.append(m.group(1))
+        out.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    if out[0] in ("name", "controllers"):
+        raise ConfigError(f"{key}: cannot be varied (controllers are the study's `controllers` list)")
+    return tuple(out)
+
+
+def set_key(d: dict, path: tuple, value, key: str = ""):
+    """A copy of ``d`` with ``value`` at ``path``; only the tables and lists on the path are copied."""
+    head = path[0]
+    if isinstance(head, int):
+        if not isinstance(d, list) or head >= len(d):
+            raise ConfigError(f"{key}: index {head} out of range (the scenario's value is {d!r})")
+        out = list(d)
+    else:
+        if not isinstance(d, dict):
+            raise ConfigError(f"{key}: {head!r} is not inside a table (the scenario's value is {d!r})")
+        out = dict(d)
+    if len(path) == 1:
+        out[head] = value
+        return out
+    if isinstance(head, str) and head not in out:
+        out[head] = {}
+    out[head] = set_key(out[head], path[1:], value, key)
+    return out
+
+
+#: the keys whose change needs the reference rebuilt
+REFERENCE_KEYS = ("reference", "duration", "sample_time")
+
+#: building references (the CasADi planner is not thread-safe) happens one at a time
+BUILD_LOCK = threading.RLock()
+#: per-process cache of validated base scenarios (see :func:`base_scenario`), keyed by the
+#: base dict, its directory and, for a reference built in code, the scenario object; at most
+#: 8 are kept (oldest dropped); guarded by BUILD_LOCK.
+_BASES: dict = {}
+
+
+def touches_reference(keys) -> bool:
+    return any(parse_key(k)[0] in REFERENCE_KEYS for k in keys)
+
+
+def base_scenario(base: dict, base_dir, scenario=None):
+    """The validated Scenario of a base dict, built once per process (``scenario``: register this one)."""
+    # a code-built reference (no table in ``base``): only this very object is it
+    own = id(scenario) if "reference" not in base and scenario is not None else 0
+    key = (json.dumps(base, sort_keys=True, default=repr), str(base_dir), own)
+    with BUILD_LOCK:
+        s = _BASES.get(key)
+        if s is None:
+            if len(_BASES) >= 8:
+                _BASES.pop(next(iter(_BASES)))
+            s = _BASES[key] = scenario if scenario is not None else scenario_from_dict(base, Path(base_dir))
+    return s
+
+
+def apply_overrides(base: dict, overrides: dict) -> dict:
+    """``base`` with every ``{dotted key: value}`` of ``overrides`` set."""
+    d = base
+    for key, value in overrides.items():
+        d = set_key(d, parse_key(key), value, key)
+    return d
+
+
+__all__ = [
+    "BUILD_LOCK",
+    "REFERENCE_KEYS",
+    "apply_overrides",
+    "base_scenario",
+    "parse_key",
+    "set_key",
+    "touches_reference",
+]
