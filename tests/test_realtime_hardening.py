@@ -319,7 +319,7 @@ def test_reset_refuses_a_v0_whose_wheel_speed_rounds_above_the_limit(W, r):
 
 
 def test_the_buffer_layout_is_declared_once_by_name():
-    from wmr_adrc.realtime import controller as C
+    from wmr_adrc.realtime import buffer as C
 
     ctl = _ctl()
     buf = ctl._buf

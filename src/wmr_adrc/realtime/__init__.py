@@ -9,7 +9,9 @@ it reproduces :func:`~wmr_adrc.simulate` (``examples/realtime_loop.py``).
 """
 
 from wmr_adrc.realtime.check import ContractError, check_controller
-from wmr_adrc.realtime.controller import BAD_INPUT_POLICIES, Command, RealtimeController, reference_table
+from wmr_adrc.realtime.command import Command
+from wmr_adrc.realtime.controller import BAD_INPUT_POLICIES, RealtimeController
+from wmr_adrc.realtime.sample import reference_table
 
 __all__ = [
     "BAD_INPUT_POLICIES",

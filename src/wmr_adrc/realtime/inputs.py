@@ -1,0 +1,85 @@
+"""Input checks of the real-time controller on the Python side, and the errors its result codes map to.
+
+:func:`as_real` and :func:`as_pose` take the fast path for the common types (float, int,
+numpy float64; tuple, list, shape-(3,) array) and refuse anything that is not a real
+number or a pose; :data:`ERRORS` / :data:`MESSAGES` name the
+:class:`~wmr_adrc.errors.MeasurementError` subclass and message of each refusing
+result code of :func:`~wmr_adrc.realtime.sample.rt_update`.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+
+from wmr_adrc.errors import (
+    ConfigError,
+    MeasurementError,
+    NonFiniteCommandError,
+    NonFiniteMeasurementError,
+    StaleTimestampError,
+    TimestampJumpError,
+)
+from wmr_adrc.realtime.sample import RC_AHEAD, RC_COMMAND, RC_MEASUREMENT, RC_TIMESTAMP
+
+_FAST = frozenset((float, int, np.float64))
+ERRORS = {
+    RC_MEASUREMENT: NonFiniteMeasurementError,
+    RC_TIMESTAMP: StaleTimestampError,
+    RC_AHEAD: TimestampJumpError,
+    RC_COMMAND: NonFiniteCommandError,
+}
+MESSAGES = {
+    RC_MEASUREMENT: "measured pose is not finite or beyond |value| < 1e6",
+    RC_TIMESTAMP: "timestamp is not finite or does not advance",
+    RC_AHEAD: "timestamp is more than max_gap ahead of the previous sample (refused; the clock is not moved)",
+    RC_COMMAND: "the measurement drives the command to a non-finite value",
+}
+NOT_RESET = "call reset(pose, v0) before update()"
+_NOT_POSES = (str, bytes, bytearray, memoryview)
+
+
+def as_real(x) -> float:
+    """``float(x)`` for a real number; anything else (str, bool, array, complex) raises TypeError."""
+    if type(x) in _FAST:
+        return float(x)
+    if isinstance(x, numbers.Real) and not isinstance(x, bool | np.bool_):
+        return float(x)
+    raise TypeError(f"not a real number: {x!r}")
+
+
+def as_pose(p) -> tuple[float, float, float]:
+    """``(x, y, theta)`` as floats from a tuple, list, shape-(3,) array or other sequence; else TypeError/ValueError.
+
+    Refused: strings and bytes (a sequence of characters or small integers), mappings
+    and sets (unordered: which element is x?), arrays of any other shape.
+    """
+    tp = type(p)
+    if tp is not tuple and tp is not list:
+        if tp is np.ndarray:
+            if p.shape != (3,):
+                raise ValueError(f"shape {p.shape}")
+        elif not isinstance(p, Sequence) or isinstance(p, _NOT_POSES):
+            raise TypeError(f"not a sequence (x, y, theta): {type(p).__name__}")
+    x, y, th = p
+    return as_real(x), as_real(y), as_real(th)
+
+
+def check_option(name, value, *, allow_none=False, allow_zero=False) -> float:
+    if value is None and allow_none:
+        return math.inf
+    try:
+        f = as_real(value)
+    except TypeError:
+        raise ConfigError(f"{name}: must be a real number, got {value!r}") from None
+    if not (f > 0.0 or (allow_zero and f == 0.0)) or math.isnan(f):
+        raise ConfigError(f"{name}: must be > 0, got {value!r}")
+    return f
+
+
+def input_error(code: int, t) -> MeasurementError:
+    """The error a refused sample at ``t`` with result code ``code`` raises (``"raise"`` policy)."""
+    return ERRORS[code](f"update(t={t!r}): {MESSAGES[code]}")
