@@ -20,7 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wmr_adrc.analysis.frequency import channel_response, default_omega, loop_from_scenario, metric_times, predict
+from wmr_adrc.analysis.frequency.loop import loop_from_scenario
+from wmr_adrc.analysis.frequency.prediction import metric_times, predict
+from wmr_adrc.analysis.frequency.response import channel_response, default_omega
 
 
 @dataclass(frozen=True)

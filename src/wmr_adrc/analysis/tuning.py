@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wmr_adrc.analysis.frequency import loop_from_scenario, metric_times, predict
+from wmr_adrc.analysis.frequency.loop import loop_from_scenario
+from wmr_adrc.analysis.frequency.prediction import metric_times, predict
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 

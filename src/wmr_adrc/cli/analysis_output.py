@@ -14,7 +14,9 @@ from pathlib import Path
 
 def write_analysis(scenario, out: Path, *, figures: bool = True, noise_xy: float = 0.0) -> tuple[list[str], str]:
     """Compute, write and plot the analysis of ``scenario`` into ``out``. Returns (file names, table text)."""
-    from wmr_adrc.analysis.frequency import channel_response, default_omega, loop_from_scenario, model_caveats
+    from wmr_adrc.analysis.frequency.caveats import model_caveats
+    from wmr_adrc.analysis.frequency.loop import loop_from_scenario
+    from wmr_adrc.analysis.frequency.response import channel_response, default_omega
     from wmr_adrc.analysis.report import compare_observers, comparison_table, observer_responses, wind_frequencies
     from wmr_adrc.cli.run import write_json
     from wmr_adrc.cli.tune import write_csv

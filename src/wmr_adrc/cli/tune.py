@@ -126,7 +126,7 @@ def report(result, scenario) -> str:
     ]
     if result.meets_target is not None:
         lines.append(f"meets target in simulation: {'yes' if result.meets_target else 'NO'}")
-    from wmr_adrc.analysis.frequency import model_caveats
+    from wmr_adrc.analysis.frequency.caveats import model_caveats
 
     lines += [f"note: {c}" for c in model_caveats(scenario, rec.controller_bandwidth, rec.observer_bandwidth)]
     return "\n".join(lines)
