@@ -3,7 +3,8 @@
 Public: no leading underscore, at module level or a method of a public class (itself at
 module level). A function passes when its return and every parameter but ``self``/``cls``
 is annotated. Read from the source with ``ast`` (like tests/test_layers.py), so nothing is
-imported and a function hidden behind a decorator is still seen.
+imported and a function hidden behind a decorator is still seen. Covers every module of
+the package except the three named in ``SPLITTING``.
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ import wmr_adrc
 
 ROOT = Path(wmr_adrc.__file__).resolve().parent
 
-# Being split into new modules by another branch right now; typed after the split lands.
-SPLITTING = {"batch/engine.py", "batch/study.py", "realtime/controller.py", "analysis/frequency.py"}
+# Split by another branch (issue 9 §6, merged); what is left of them is that branch's to type.
+SPLITTING = {"batch/engine.py", "batch/study.py", "realtime/controller.py"}
 
 
 def _public(name: str) -> bool:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import sample_period
 from wmr_adrc.validation import integer
 
 #: default bound on a study's runs (variants x controllers); raise it with ``max_runs`` or ``--max-runs``
@@ -58,9 +60,9 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
     return bound
 
 
-def study_steps(d: dict, runs: int, scn) -> int:
+def study_steps(d: dict, runs: int, scn: Scenario) -> int:
     """Controller samples of the whole study, from the base scenario (the longest varied duration counts)."""
-    duration, T = scn.duration, scn.sample_time
+    duration, T = scn.duration, sample_period(scn)
     for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
         if not isinstance(q, dict):
             continue
@@ -79,7 +81,7 @@ def study_steps(d: dict, runs: int, scn) -> int:
     return runs * (int(duration / T) + 1)
 
 
-def check_steps(d: dict, runs: int, scn, max_steps: int | None, where: str = "") -> None:
+def check_steps(d: dict, runs: int, scn: Scenario, max_steps: int | None, where: str = "") -> None:
     """Refuse a study of more than ``max_steps`` controller samples (default :data:`MAX_STEPS`)."""
     bound = MAX_STEPS if max_steps is None else max_steps
     if max_steps is None and d.get("max_steps") is not None:

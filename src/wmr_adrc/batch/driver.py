@@ -10,34 +10,35 @@ from __future__ import annotations
 
 import numpy as np
 
+from wmr_adrc.batch.variants import Variant
 from wmr_adrc.jit import njit
 from wmr_adrc.simulation import kernel as K
 
 
 @njit(cache=True, nogil=True)
 def run_many(
-    SP,
-    SI,
-    CP,
-    CS,
-    REF,
-    ref_id,
-    SIGX,
-    SIGY,
-    DTAB,
-    dtab_id,
-    NOISE,
-    noise_id,
-    noise_rows,
-    OP,
-    OQ,
-    OPHI,
-    OGNU,
-    OGY,
-    OTAU,
-    obs_id,
-    M,
-):
+    SP: np.ndarray,
+    SI: np.ndarray,
+    CP: np.ndarray,
+    CS: np.ndarray,
+    REF: np.ndarray,
+    ref_id: np.ndarray,
+    SIGX: np.ndarray,
+    SIGY: np.ndarray,
+    DTAB: np.ndarray,
+    dtab_id: np.ndarray,
+    NOISE: np.ndarray,
+    noise_id: np.ndarray,
+    noise_rows: np.ndarray,
+    OP: np.ndarray,
+    OQ: np.ndarray,
+    OPHI: np.ndarray,
+    OGNU: np.ndarray,
+    OGY: np.ndarray,
+    OTAU: np.ndarray,
+    obs_id: np.ndarray,
+    M: np.ndarray,
+) -> None:
     """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[len(kernel.M)]).
 
     Per run i: ``SP[i]``, ``SI[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
@@ -145,7 +146,7 @@ def _run_same_order(runs: list) -> np.ndarray:
     return M
 
 
-def record_run(var, c: int, decimate: int) -> dict:
+def record_run(var: Variant, c: int, decimate: int) -> dict:
     """Re-run one run with the record array (same kernel) and keep every ``decimate``-th sample."""
     N = int(var.si[K.SI.n_samples])
     rec = np.zeros((N, len(K.REC)))

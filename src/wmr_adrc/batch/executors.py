@@ -11,12 +11,17 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from typing import TYPE_CHECKING, Any
 
 from wmr_adrc.batch.chunk import run_chunk
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 
 def resolve_workers(workers: int | None) -> int:
@@ -46,7 +51,7 @@ def _dask_chunk(study_dict: dict, chunk: int):
     return chunk, *run_chunk(study, b, chunk)
 
 
-def local_chunks(study: Study, todo: list[int], workers: int):
+def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[int, pa.Table, dict]]:
     """Yield (chunk, table, series) as chunks finish, on ``workers`` threads."""
     local = threading.local()
 
@@ -75,7 +80,7 @@ def local_chunks(study: Study, todo: list[int], workers: int):
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-def dask_connect(scheduler: str | None, workers: int):
+def dask_connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     """(client, cluster or None): the scheduler at ``scheduler``, or a LocalCluster of ``workers`` processes."""
     try:
         from dask.distributed import Client, LocalCluster
@@ -97,7 +102,7 @@ def dask_connect(scheduler: str | None, workers: int):
     return Client(cluster), cluster
 
 
-def dask_chunks(study: Study, todo: list[int], client, cluster):
+def dask_chunks(study: Study, todo: list[int], client: Any, cluster: Any) -> Iterator[tuple[int, pa.Table, dict]]:
     from dask.distributed import as_completed
 
     try:

@@ -11,10 +11,13 @@ import functools
 import json
 import re
 import threading
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario.io import scenario_from_dict
+from wmr_adrc.settings import Scenario
 
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
@@ -36,7 +39,7 @@ def parse_key(key: str) -> tuple:
     return tuple(out)
 
 
-def set_key(d: dict, path: tuple, value, key: str = ""):
+def set_key(d: dict, path: tuple, value: Any, key: str = "") -> dict:
     """A copy of ``d`` with ``value`` at ``path``; only the tables and lists on the path are copied."""
     head = path[0]
     if isinstance(head, int):
@@ -67,11 +70,11 @@ BUILD_LOCK = threading.RLock()
 _BASES: dict = {}
 
 
-def touches_reference(keys) -> bool:
+def touches_reference(keys: Iterable[str]) -> bool:
     return any(parse_key(k)[0] in REFERENCE_KEYS for k in keys)
 
 
-def base_scenario(base: dict, base_dir, scenario=None):
+def base_scenario(base: dict, base_dir: str | Path, scenario: Scenario | None = None) -> Scenario:
     """The validated Scenario of a base dict, built once per process (``scenario``: register this one)."""
     # a code-built reference (no table in ``base``): only this very object is it
     own = id(scenario) if "reference" not in base and scenario is not None else 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,7 @@ NOT_RESET = "call reset(pose, v0) before update()"
 _NOT_POSES = (str, bytes, bytearray, memoryview)
 
 
-def as_real(x) -> float:
+def as_real(x: Any) -> float:
     """``float(x)`` for a real number; anything else (str, bool, array, complex) raises TypeError."""
     if type(x) in _FAST:
         return float(x)
@@ -51,7 +52,7 @@ def as_real(x) -> float:
     raise TypeError(f"not a real number: {x!r}")
 
 
-def as_pose(p) -> tuple[float, float, float]:
+def as_pose(p: Any) -> tuple[float, float, float]:
     """``(x, y, theta)`` as floats from a tuple, list, shape-(3,) array or other sequence; else TypeError/ValueError.
 
     Refused: strings and bytes (a sequence of characters or small integers), mappings
@@ -68,7 +69,7 @@ def as_pose(p) -> tuple[float, float, float]:
     return as_real(x), as_real(y), as_real(th)
 
 
-def check_option(name, value, *, allow_none=False, allow_zero=False) -> float:
+def check_option(name: str, value: float | None, *, allow_none: bool = False, allow_zero: bool = False) -> float:
     if value is None and allow_none:
         return math.inf
     try:
@@ -80,6 +81,6 @@ def check_option(name, value, *, allow_none=False, allow_zero=False) -> float:
     return f
 
 
-def input_error(code: int, t) -> MeasurementError:
+def input_error(code: int, t: object) -> MeasurementError:
     """The error a refused sample at ``t`` with result code ``code`` raises (``"raise"`` policy)."""
     return ERRORS[code](f"update(t={t!r}): {MESSAGES[code]}")

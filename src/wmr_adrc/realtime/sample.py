@@ -53,6 +53,8 @@ from wmr_adrc.realtime.buffer import (
     ST_THETA,
     ST_TPREV,
 )
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import sample_period
 
 #: measured |x|, |y| [m] or |theta| [rad] at or beyond this is treated like a non-finite value
 MEASUREMENT_LIMIT = 1.0e6
@@ -64,7 +66,7 @@ FLAG_OFF_RATE, FLAG_STOPPING, FLAG_GATED = 1, 2, 4
 
 
 @njit(cache=True, inline="always")
-def reference_at(table, T, t, out):
+def reference_at(table: np.ndarray, T: float, t: float, out: np.ndarray) -> None:
     """Reference row ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` at time t into ``out``.
 
     ``table`` (N, 8) holds the flat outputs and derivatives up to order 3 at
@@ -111,7 +113,7 @@ def _result(code, held, cp, out, flags):
 
 
 @njit(cache=True)
-def rt_update(buf, table, t, mx, my, mth):
+def rt_update(buf: np.ndarray, table: np.ndarray, t: float, mx: float, my: float, mth: float) -> tuple[float, ...]:
     """One real-time sample on the packed state ``buf``. Returns a tuple of 10 floats.
 
     ``(code, held, v, w, omega_r, omega_l, u1, v_next, saturated, flags)``; code 0 is a
@@ -256,14 +258,15 @@ def rt_update(buf, table, t, mx, my, mth):
     return _result(code, 1.0, cp, out, flags)
 
 
-def reference_table(settings, horizon: float) -> np.ndarray:
+def reference_table(settings: Scenario, horizon: float) -> np.ndarray:
     """Reference at every controller sample of ``[0, horizon]``, shape (N, 8): x, y and derivatives to order 3."""
-    t = np.arange(int(round(horizon / settings.sample_time)) + 1) * settings.sample_time
+    T = sample_period(settings)
+    t = np.arange(int(round(horizon / T)) + 1) * T
     d = settings.reference.derivatives(t, 3)  # (4, 2, N)
     return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 8))
 
 
 @njit(cache=True)
-def reference_at_py(table, T, t, out):
+def reference_at_py(table: np.ndarray, T: float, t: float, out: np.ndarray) -> None:
     """:func:`reference_at` callable from Python (it is inlined into the compiled callers)."""
     reference_at(table, T, t, out)

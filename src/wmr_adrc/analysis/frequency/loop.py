@@ -17,6 +17,8 @@ from wmr_adrc.controllers.laws import tracking_gains
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.observers.eso import DiscreteObserver
 from wmr_adrc.observers.extended import observer_for
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import sample_period
 
 #: inputs and outputs of :attr:`ChannelLoop.system`
 CHANNEL_INPUTS = ("dp", "dw", "noise")
@@ -129,12 +131,16 @@ def channel_loop(observer: DiscreteObserver, controller_bandwidth: float, dampin
 
 
 def loop_from_scenario(
-    scenario, *, controller_bandwidth: float | None = None, observer_bandwidth: float | None = None, observer=None
+    scenario: Scenario,
+    *,
+    controller_bandwidth: float | None = None,
+    observer_bandwidth: float | None = None,
+    observer: DiscreteObserver | None = None,
 ) -> ChannelLoop:
     """The channel loop of a scenario's FBADRC (its gains, sample time and observer)."""
     g = scenario.gains
     if observer is None:
         wo = g.observer_bandwidth if observer_bandwidth is None else observer_bandwidth
-        observer = observer_for(scenario.observer, wo, scenario.sample_time)
+        observer = observer_for(scenario.observer, wo, sample_period(scenario))
     gc = g.controller_bandwidth if controller_bandwidth is None else controller_bandwidth
     return channel_loop(observer, gc, g.damping)

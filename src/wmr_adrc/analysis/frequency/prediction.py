@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.analysis.frequency.loop import ChannelLoop, loop_from_scenario
 from wmr_adrc.analysis.frequency.response import channel_response
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.simulation.setup import metrics_start
+from wmr_adrc.robot.signals import Signal
+from wmr_adrc.settings import Scenario
+from wmr_adrc.simulation.setup import metrics_start, sample_period
 
 
 @dataclass(frozen=True)
@@ -40,11 +45,11 @@ class AxisPrediction:
     tau_error_rms: float
     nu_rms: float
 
-    def waveform(self, t) -> np.ndarray:
+    def waveform(self, t: ArrayLike) -> np.ndarray:
         """Predicted steady-state position error e(t) [m] at times t [s]."""
         return _wave(t, self.dc, self.frequencies, self.phasors)
 
-    def tau_waveform(self, t) -> np.ndarray:
+    def tau_waveform(self, t: ArrayLike) -> np.ndarray:
         """Predicted steady-state estimate error tau_hat - tau [m/s^2] at times t [s]."""
         return _wave(t, self.tau_dc, self.frequencies, self.tau_phasors)
 
@@ -57,7 +62,7 @@ def _wave(t, dc, freqs, phasors):
     return e
 
 
-def predict_axis(loop: ChannelLoop, signal) -> AxisPrediction:
+def predict_axis(loop: ChannelLoop, signal: Signal) -> AxisPrediction:
     """Steady-state error of one channel for a wind signal Delta(t) entering p' (24).
 
     ``signal`` is a :class:`~wmr_adrc.robot.signals.Signal` (offset + slope t + sinusoids).
@@ -68,12 +73,12 @@ def predict_axis(loop: ChannelLoop, signal) -> AxisPrediction:
     # phasor of tau per frequency, e = Im(P e^{jwt}): A sin(wt + phi) has P = A e^{j phi};
     # its derivative A w cos(wt + phi) = Im(j w A e^{j phi} e^{jwt})
     groups: dict[float, complex] = {}
-    for a, w, ph in signal.sinusoids:
+    for a, w, phase in signal.sinusoids:
         if w == 0.0:
             continue  # a constant, no tau
         sgn = 1.0 if w > 0 else -1.0  # sin(-w t + ph) = -sin(w t - ph)
         wa = abs(w)
-        groups[wa] = groups.get(wa, 0j) + 1j * wa * sgn * a * np.exp(1j * sgn * ph)
+        groups[wa] = groups.get(wa, 0j) + 1j * wa * sgn * a * np.exp(1j * sgn * phase)
     freqs = tuple(sorted(groups))
     dc_resp = channel_response(loop, [0.0])
     c = signal.slope
@@ -140,7 +145,11 @@ class SteadyStatePrediction:
 
 
 def predict(
-    loop: ChannelLoop, disturbance_x, disturbance_y, noise_xy: float = 0.0, times=None
+    loop: ChannelLoop,
+    disturbance_x: Signal,
+    disturbance_y: Signal,
+    noise_xy: float = 0.0,
+    times: ArrayLike | None = None,
 ) -> SteadyStatePrediction:
     """Predict FBADRC's steady-state errors for winds on x and y and white noise on y_k.
 
@@ -189,12 +198,14 @@ def predict(
     )
 
 
-def metric_times(scenario) -> np.ndarray:
+def metric_times(scenario: Scenario) -> np.ndarray:
     """The controller sample instants the ``*_after`` metrics average over [s]."""
-    return np.arange(metrics_start(scenario), scenario.n_samples) * scenario.sample_time
+    return np.arange(metrics_start(scenario), scenario.n_samples) * sample_period(scenario)
 
 
-def predict_scenario(scenario, noise_xy: float = 0.0, *, window: bool = True, **loop_kwargs) -> SteadyStatePrediction:
+def predict_scenario(
+    scenario: Scenario, noise_xy: float = 0.0, *, window: bool = True, **loop_kwargs: Any
+) -> SteadyStatePrediction:
     """:func:`predict` for a scenario's FBADRC loop and wind (slip is not modelled).
 
     ``window``: average over the scenario's metric window (:func:`metric_times`), so that
@@ -206,7 +217,7 @@ def predict_scenario(scenario, noise_xy: float = 0.0, *, window: bool = True, **
     )
 
 
-def fit_sinusoids(t, e, frequencies) -> tuple[float, np.ndarray]:
+def fit_sinusoids(t: ArrayLike, e: ArrayLike, frequencies: Sequence[float]) -> tuple[float, np.ndarray]:
     """Least-squares ``e ~ c + sum Im(P_k e^{j w_k t})``: returns (c, phasors P_k).
 
     Used to measure the steady-state amplitude of a simulated error.

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wmr_adrc.analysis.frequency.loop import CHANNEL_OUTPUTS, ChannelLoop
 from wmr_adrc.errors import ConfigError
@@ -15,7 +16,7 @@ from wmr_adrc.observers.eso import chain_matrices, continuous_gains
 ENTRY = {"velocity": np.array([1.0, 0.0]), "acceleration": np.array([0.0, 1.0])}
 
 
-def sample_entry(omega, T: float, entry: str = "acceleration") -> np.ndarray:
+def sample_entry(omega: ArrayLike, T: float, entry: str = "acceleration") -> np.ndarray:
     """``Gamma(w) = int_0^T exp(A (T - s)) b e^{j w s} ds``, shape (2, len(omega)), complex.
 
     The exact increment of the plant state over one sample for the input ``e^{j w t}``.
@@ -62,7 +63,7 @@ class ChannelResponse:
         """Unwrapped phase [deg]."""
         return np.degrees(np.unwrap(np.angle(self.curves[name])))
 
-    def rows(self):
+    def rows(self) -> tuple[list[str], list[list[float]]]:
         """(header, rows) for CSV: omega, then |.| and phase [deg] of each curve."""
         names = list(self.curves)
         head = ["omega"] + [f"{c}{k}" for k in names for c in ("mag:", "phase_deg:")]
@@ -80,7 +81,7 @@ def _fresp(sys, omega) -> np.ndarray:
     return np.asarray(sys(z, squeeze=False, warn_infinite=False)).reshape(sys.noutputs, sys.ninputs, z.size)
 
 
-def channel_response(loop: ChannelLoop, omega) -> ChannelResponse:
+def channel_response(loop: ChannelLoop, omega: ArrayLike) -> ChannelResponse:
     """Frequency responses of the sampled loop at ``omega`` [rad/s] (below pi / T)."""
     om = np.atleast_1d(np.asarray(omega, dtype=float))
     T = loop.sample_time
