@@ -4,7 +4,7 @@ Public: no leading underscore, at module level or a method of a public class (it
 module level). A function passes when its return and every parameter but ``self``/``cls``
 is annotated. Read from the source with ``ast`` (like tests/test_layers.py), so nothing is
 imported and a function hidden behind a decorator is still seen. Covers every module of
-the package except the three named in ``SPLITTING``.
+the package (``SPLITTING`` would name files left out while another branch splits them: none now).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import wmr_adrc
 
 ROOT = Path(wmr_adrc.__file__).resolve().parent
 
-# Split by another branch (issue 9 §6, merged); what is left of them is that branch's to type.
-SPLITTING = {"batch/engine.py", "batch/study.py", "realtime/controller.py"}
+# no file is left out
+SPLITTING: set[str] = set()
 
 
 def _public(name: str) -> bool:

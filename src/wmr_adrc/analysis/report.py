@@ -25,7 +25,6 @@ from wmr_adrc.analysis.frequency.loop import loop_from_scenario
 from wmr_adrc.analysis.frequency.prediction import metric_times, predict
 from wmr_adrc.analysis.frequency.response import channel_response, default_omega
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import sample_period
 
 
 @dataclass(frozen=True)
@@ -67,7 +66,7 @@ def candidate_observers(scenario: Scenario) -> dict:
         "gpi degree 1": {"kind": "gpi", "degree": 1, "form": form},
         "gpi degree 2": {"kind": "gpi", "degree": 2, "form": form},
     }
-    ws = [w for w in wind_frequencies(scenario) if w * sample_period(scenario) < math.pi]
+    ws = [w for w in wind_frequencies(scenario) if w * scenario.period < math.pi]
     if ws:
         c["resonant " + ",".join(f"{w:g}" for w in ws)] = {"kind": "resonant", "frequency": ws, "form": form}
     own = {"kind": scenario.observer.kind, "form": scenario.observer.form}
@@ -149,7 +148,7 @@ def compare_observers(
 
 def observer_responses(scenario: Scenario) -> dict:
     """label -> ChannelResponse of each candidate observer over the default frequency grid."""
-    om = default_omega(sample_period(scenario), lo=0.05, n=300)
+    om = default_omega(scenario.period, lo=0.05, n=300)
     om = om[om <= max(200.0, 20 * max(wind_frequencies(scenario) or [1.0]))]
     return {
         label: channel_response(loop_from_scenario(_with_observer(scenario, obs)), om)

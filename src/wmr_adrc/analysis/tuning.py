@@ -34,7 +34,6 @@ from wmr_adrc.analysis.frequency.prediction import metric_times, predict
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import sample_period
 
 
 @dataclass(frozen=True)
@@ -126,7 +125,7 @@ def default_grids(
     observer_bandwidths: Iterable[float] | None = None,
 ) -> tuple[list[float], list[float]]:
     """Default grids: gamma_c around the scenario's, w_o log-spaced up to the sampling limit."""
-    T = sample_period(scenario)
+    T = scenario.period
     g0 = scenario.gains.controller_bandwidth
     gammas = (
         sorted({round(g0 * f, 6) for f in (0.5, 1.0, 1.5, 2.0, 3.0)})
@@ -154,7 +153,7 @@ def tradeoff(
     observers = {}
     for w in omegas:
         try:
-            observers[w] = observer_for(scenario.observer, w, sample_period(scenario))
+            observers[w] = observer_for(scenario.observer, w, scenario.period)
         except ConfigError:
             continue  # e.g. euler beyond its bound: not a candidate
     pts = []

@@ -6,7 +6,6 @@ import math
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import sample_period
 from wmr_adrc.validation import integer
 
 #: default bound on a study's runs (variants x controllers); raise it with ``max_runs`` or ``--max-runs``
@@ -62,7 +61,7 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
 
 def study_steps(d: dict, runs: int, scn: Scenario) -> int:
     """Controller samples of the whole study, from the base scenario (the longest varied duration counts)."""
-    duration, T = scn.duration, sample_period(scn)
+    duration, T = scn.duration, scn.period
     for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
         if not isinstance(q, dict):
             continue

@@ -19,6 +19,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,11 +34,17 @@ from wmr_adrc.batch.study import Study
 from wmr_adrc.batch.summary import summary_table
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
-from wmr_adrc.settings import scenario_to_dict
+from wmr_adrc.settings import Scenario, scenario_to_dict
 from wmr_adrc.simulation.metrics import metrics_from_accumulators
 
 
-def run_variants(scenario, overrides: list[dict], controllers=None, *, workers: int | None = None) -> list[dict]:
+def run_variants(
+    scenario: Scenario,
+    overrides: list[dict],
+    controllers: Sequence[str] | None = None,
+    *,
+    workers: int | None = None,
+) -> list[dict]:
     """Metrics of every (variant, controller), variant = ``{dotted key: value}`` on ``scenario``.
 
     Returns one dict per run, variant-major (``variant * len(controllers) + c``), each

@@ -45,6 +45,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -152,7 +153,7 @@ class Study:
             cols.append(rng.uniform(a, b, self.samples) if p.kind == "uniform" else rng.normal(a, b, self.samples))
         return np.column_stack(cols) if cols else np.zeros((self.samples, 0))
 
-    def variant_values(self, variants=None, draws: np.ndarray | None = None) -> list[list]:
+    def variant_values(self, variants: Iterable[int] | None = None, draws: np.ndarray | None = None) -> list[list]:
         """Parameter values (in ``params`` order) of the given variant numbers (default all)."""
         if draws is None:
             draws = self.draws()

@@ -26,7 +26,6 @@ def write_analysis(
     from wmr_adrc.analysis.report import compare_observers, comparison_table, observer_responses, wind_frequencies
     from wmr_adrc.cli.run import write_json
     from wmr_adrc.cli.tune import write_csv
-    from wmr_adrc.simulation.setup import sample_period
 
     rows = compare_observers(scenario, noise_xy, record=figures)
     w_o = scenario.gains.observer_bandwidth
@@ -42,7 +41,7 @@ def write_analysis(
             "model_caveats": model_caveats(scenario),
         },
     )
-    own = channel_response(loop_from_scenario(scenario), default_omega(sample_period(scenario)))
+    own = channel_response(loop_from_scenario(scenario), default_omega(scenario.period))
     write_csv(out / "frequency.csv", *own.rows())
     files = ["analysis.json", "frequency.csv"]
     if figures:

@@ -80,7 +80,6 @@ def _fmt(v, spec=".4g"):
 
 def report(result: TuningResult, scenario: Scenario) -> str:
     """Plain-text summary: rounds, then predicted against measured for the recommendation."""
-    from wmr_adrc.simulation.setup import sample_period
 
     lines = [
         f"scenario {scenario.name}: sample_time {scenario.sample_time:g} s, observer {scenario.observer.kind} "
@@ -119,7 +118,7 @@ def report(result: TuningResult, scenario: Scenario) -> str:
     tau_m = None
     if m.get("tau_rmse_after_x") is not None:
         tau_m = math.hypot(m["tau_rmse_after_x"], m["tau_rmse_after_y"]) / math.sqrt(2)
-    wT = rec.observer_bandwidth * sample_period(scenario)
+    wT = rec.observer_bandwidth * scenario.period
     lines += [
         f"recommendation: controller_bandwidth = {rec.controller_bandwidth:g}, "
         f"observer_bandwidth = {rec.observer_bandwidth:.4g}  (w_o T = {wT:.3g}"

@@ -25,7 +25,6 @@ from wmr_adrc.simulation.setup import (
     initial_condition,
     observers,
     reference_samples,
-    sample_period,
     sensor_noise,
 )
 from wmr_adrc.simulation.simulator import SimulationResult
@@ -76,7 +75,7 @@ def simulate_physics(
     # the one compiled controller_step's parameters, observer and state, as simulate() builds them
     cp = controller_params(scenario, controller)
     obs = observers(scenario)
-    pm = PhysicsModel(scenario.robot, physics, sample_period(scenario))
+    pm = PhysicsModel(scenario.robot, physics, scenario.period)
     ic = initial_condition(scenario)
     # the ESO starts at the measured pose, velocity v0 (cos, sin), tau = 0; the speed integrator at v0
     cs = controller_state(InitialCondition(ic.x, ic.y, ic.theta, ic.v), obs)
@@ -111,7 +110,7 @@ def simulate_physics(
         signals=series,
         metrics=metrics,
         scenario_name=scenario.name,
-        sample_time=sample_period(scenario),
+        sample_time=scenario.period,
         extra={"robot_xml": pm.xml, "physics": physics, "plant": "mujoco"},
     )
     if out_dir is not None:
@@ -136,7 +135,7 @@ def physics_metrics(series: dict, scenario: Scenario, controller: str, diverged:
         return out
     s = series  # the simulator's named columns: the same metrics, by the one implementation
     out = {"status": "ok", "t_fail": None}
-    out.update(metrics_from_series(s, sample_period(scenario), scenario.metrics.after, controller))
+    out.update(metrics_from_series(s, scenario.period, scenario.metrics.after, controller))
     sr = np.concatenate([s["slip_ratio_r"], s["slip_ratio_l"]])
     out["slip_ratio_rms"] = float(np.sqrt(np.mean(sr**2)))
     out["slip_ratio_max"] = float(np.max(np.abs(sr)))

@@ -26,7 +26,7 @@ import numpy as np
 from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.realtime.controller import RealtimeController
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import initial_condition, sample_period
+from wmr_adrc.simulation.setup import initial_condition
 from wmr_adrc.simulation.simulator import simulate
 
 
@@ -49,7 +49,7 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
     n = min(samples, len(rec["t"]))
     ic = initial_condition(scenario)
     a = scenario.actuator
-    T = sample_period(scenario)
+    T = scenario.period
     W = math.inf if a.max_wheel_speed is None else a.max_wheel_speed
     A = math.inf if a.max_wheel_accel is None else a.max_wheel_accel
     max_v = math.inf if a.max_v is None else a.max_v

@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -256,7 +257,7 @@ class RealtimeController:
         self.degraded = False
 
     # ------------------------------------------------------------- lifecycle
-    def reset(self, pose, v0: float, w0: float = 0.0) -> None:
+    def reset(self, pose: Sequence[float], v0: float, w0: float = 0.0) -> None:
         """Start at the measured ``pose = (x [m], y [m], theta [rad])``, moving at ``v0`` [m/s], ``w0`` [rad/s].
 
         Bumpless start: the ESO starts at the measured position, the velocity
@@ -311,7 +312,7 @@ class RealtimeController:
         st[ST_STOP] = 0.0
         st[ST_GATE_RUN] = 0.0
 
-    def update(self, t, measured_pose) -> Command:
+    def update(self, t: float, measured_pose: Sequence[float]) -> Command:
         """One sample: timestamp ``t`` [s] and measured ``(x [m], y [m], theta [rad])`` -> :class:`Command`.
 
         Raises a :class:`~wmr_adrc.errors.MeasurementError` subclass on bad input under

@@ -54,7 +54,6 @@ from wmr_adrc.realtime.buffer import (
     ST_TPREV,
 )
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import sample_period
 
 #: measured |x|, |y| [m] or |theta| [rad] at or beyond this is treated like a non-finite value
 MEASUREMENT_LIMIT = 1.0e6
@@ -260,7 +259,7 @@ def rt_update(buf: np.ndarray, table: np.ndarray, t: float, mx: float, my: float
 
 def reference_table(settings: Scenario, horizon: float) -> np.ndarray:
     """Reference at every controller sample of ``[0, horizon]``, shape (N, 8): x, y and derivatives to order 3."""
-    T = sample_period(settings)
+    T = settings.period
     t = np.arange(int(round(horizon / T)) + 1) * T
     d = settings.reference.derivatives(t, 3)  # (4, 2, N)
     return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 8))

@@ -73,6 +73,11 @@ class ControllerSettings:
         check_reference(self.reference)
         check_observer(self.observer, self.gains.observer_bandwidth, self.sample_time)
 
+    @property
+    def period(self) -> float:
+        """The controller period T [s] (``sample_time``; the same name as :attr:`Scenario.period`)."""
+        return self.sample_time
+
 
 @settings("")
 class World:

@@ -91,7 +91,7 @@ def controller_params(scenario: Scenario, controller: str) -> np.ndarray:
     cp[CP.boundary] = g.smc_boundary
     cp[CP.v_min] = g.v_min
     cp[CP.singularity] = SINGULARITY_MODES[g.singularity]
-    cp[CP.T] = sample_period(scenario)
+    cp[CP.T] = scenario.period
     a = scenario.actuator
     unlimited = lambda x: math.inf if x is None else float(x)  # noqa: E731
     cp[CP.max_wheel] = unlimited(a.max_wheel_speed)
@@ -138,16 +138,9 @@ def sensor_noise(scenario: Scenario) -> np.ndarray:
     return z
 
 
-def sample_period(scenario: Scenario) -> float:
-    """The scenario's sample time T [s] (``None`` only before construction fills it with dt)."""
-    T = scenario.sample_time
-    assert T is not None
-    return T
-
-
 def observers(scenario: Scenario) -> ObserverArrays:
     """The sampled ESO of each flat channel, (37)-(41), of the scenario's kind and form."""
-    o = observer_for(scenario.observer, scenario.gains.observer_bandwidth, sample_period(scenario))
+    o = observer_for(scenario.observer, scenario.gains.observer_bandwidth, scenario.period)
     return ObserverArrays.from_observers(o, o)
 
 
@@ -169,7 +162,7 @@ def reference_samples(scenario: Scenario, order: int = 2) -> np.ndarray:
     laws' layout REF (the simulator and the batch engine), order 3 the real-time
     controller's table (it interpolates between samples by Taylor expansion).
     """
-    t = np.arange(scenario.n_samples) * sample_period(scenario)
+    t = np.arange(scenario.n_samples) * scenario.period
     d = scenario.reference.derivatives(t, order)  # (order + 1, 2, N)
     return np.ascontiguousarray(d.transpose(2, 0, 1).reshape(t.size, 2 * (order + 1)))
 
@@ -194,14 +187,14 @@ def sim_params(scenario: Scenario, ic: InitialCondition) -> tuple[np.ndarray, np
     si[SI.after] = metrics_start(scenario)
     sn = scenario.sensor
     si[SI.delay] = sn.delay_samples
-    mp = sample_period(scenario) if sn.measurement_period is None else sn.measurement_period
-    si[SI.mdiv] = max(1, int(round(mp / sample_period(scenario))))
+    mp = scenario.period if sn.measurement_period is None else sn.measurement_period
+    si[SI.mdiv] = max(1, int(round(mp / scenario.period)))
     return sp, si
 
 
 def metrics_start(scenario: Scenario) -> int:
     """Index of the first controller sample counted in the ``*_after`` metrics (t_k >= metrics.after)."""
-    return after_index(scenario.metrics.after, sample_period(scenario))
+    return after_index(scenario.metrics.after, scenario.period)
 
 
 @dataclass
@@ -260,7 +253,7 @@ def run_arrays(scenario: Scenario, controller: str, *, ref: np.ndarray | None = 
 
 def disturbance_table_of(scenario: Scenario, sigx: np.ndarray, sigy: np.ndarray) -> np.ndarray:
     """The kernel's disturbance table for the scenario's time grid (see :func:`kernel.disturbance_table`)."""
-    return K.disturbance_table(sigx, sigy, scenario.n_samples, scenario.substeps, scenario.dt, sample_period(scenario))
+    return K.disturbance_table(sigx, sigy, scenario.n_samples, scenario.substeps, scenario.dt, scenario.period)
 
 
 __all__ = [

@@ -14,7 +14,7 @@ from wmr_adrc.plotting import plot_tracking
 from wmr_adrc.settings import Scenario
 from wmr_adrc.simulation import kernel as K
 from wmr_adrc.simulation.metrics import metrics_from_accumulators
-from wmr_adrc.simulation.setup import run_arrays, sample_period
+from wmr_adrc.simulation.setup import run_arrays
 
 if TYPE_CHECKING:  # pandas and matplotlib are imported where they are used
     import pandas as pd
@@ -168,7 +168,7 @@ def simulate(scenario: Scenario, controller: str = "fbadrc", *, record: bool = T
         signals=signals,
         metrics=metrics_from_accumulators(m, controller),
         scenario_name=scenario.name,
-        sample_time=sample_period(scenario),
+        sample_time=scenario.period,
     )
 
 

@@ -8,7 +8,6 @@ import numpy as np
 
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import sample_period
 
 
 def min_speed_along_reference(scenario: Scenario, t0: float | None = None) -> float:
@@ -20,7 +19,7 @@ def min_speed_along_reference(scenario: Scenario, t0: float | None = None) -> fl
     channels are no longer the linear model of this module.
     """
     t0 = scenario.metrics.after if t0 is None else t0
-    t = np.arange(t0, scenario.duration + 1e-12, sample_period(scenario))
+    t = np.arange(t0, scenario.duration + 1e-12, scenario.period)
     d = scenario.reference.derivatives(t, 1)  # (2, 2, N)
     vx = d[1, 0] - np.asarray(scenario.disturbance_x(t))
     vy = d[1, 1] - np.asarray(scenario.disturbance_y(t))
@@ -47,7 +46,7 @@ def model_caveats(
         )
     g = scenario.gains.controller_bandwidth if controller_bandwidth is None else controller_bandwidth
     wo = scenario.gains.observer_bandwidth if observer_bandwidth is None else observer_bandwidth
-    n = observer_for(scenario.observer, wo, sample_period(scenario)).order
+    n = observer_for(scenario.observer, wo, scenario.period).order
     settle = (n + 6) / wo + 6 / g  # rough: n-fold observer poles at -w_o, then the double pole at -gamma_c
     if scenario.metrics.after < settle:
         out.append(

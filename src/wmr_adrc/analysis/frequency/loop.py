@@ -18,7 +18,6 @@ from wmr_adrc.errors import ConfigError
 from wmr_adrc.observers.eso import DiscreteObserver
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import sample_period
 
 #: inputs and outputs of :attr:`ChannelLoop.system`
 CHANNEL_INPUTS = ("dp", "dw", "noise")
@@ -141,6 +140,6 @@ def loop_from_scenario(
     g = scenario.gains
     if observer is None:
         wo = g.observer_bandwidth if observer_bandwidth is None else observer_bandwidth
-        observer = observer_for(scenario.observer, wo, sample_period(scenario))
+        observer = observer_for(scenario.observer, wo, scenario.period)
     gc = g.controller_bandwidth if controller_bandwidth is None else controller_bandwidth
     return channel_loop(observer, gc, g.damping)

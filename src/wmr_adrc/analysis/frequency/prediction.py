@@ -15,7 +15,7 @@ from wmr_adrc.analysis.frequency.response import channel_response
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.robot.signals import Signal
 from wmr_adrc.settings import Scenario
-from wmr_adrc.simulation.setup import metrics_start, sample_period
+from wmr_adrc.simulation.setup import metrics_start
 
 
 @dataclass(frozen=True)
@@ -200,7 +200,7 @@ def predict(
 
 def metric_times(scenario: Scenario) -> np.ndarray:
     """The controller sample instants the ``*_after`` metrics average over [s]."""
-    return np.arange(metrics_start(scenario), scenario.n_samples) * sample_period(scenario)
+    return np.arange(metrics_start(scenario), scenario.n_samples) * scenario.period
 
 
 def predict_scenario(
