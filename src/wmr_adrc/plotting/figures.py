@@ -12,12 +12,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from wmr_adrc.planning.problem import PlanningProblem
 from wmr_adrc.plotting.canvas import figure, subplots
 from wmr_adrc.settings import Scenario
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # for annotations only: the planner's package (SciPy's ndimage) loads on use
     from matplotlib.figure import Figure
+
+    from wmr_adrc.planning.problem import PlanningProblem
 
 COLORS = {"fbtc": "tab:red", "fsmc": "tab:blue", "fbadrc": "tab:green"}
 LABELS = {"fbtc": "FBTC (23)", "fsmc": "FSMC (59)", "fbadrc": "FBADRC (47)"}

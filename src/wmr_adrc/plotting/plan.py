@@ -10,14 +10,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wmr_adrc.planning.problem import PlanningProblem
-from wmr_adrc.planning.report import PlanReport
 from wmr_adrc.plotting.canvas import figure
 from wmr_adrc.trajectories.base import Reference
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # for annotations only: the planner's package (SciPy's ndimage) loads on use
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+    from wmr_adrc.planning.problem import PlanningProblem
+    from wmr_adrc.planning.report import PlanReport
 
 
 def draw_room_and_obstacles(ax: Axes, problem: PlanningProblem) -> None:
