@@ -126,3 +126,31 @@ def test_realtime_controller_reads_only_what_the_controller_knows():
         assert ca == cb == cp
     with pytest.raises(w.ConfigError, match="settings: must be a wmr_adrc.ControllerSettings or Scenario"):
         w.RealtimeController({"gains": {}}, "fbadrc")
+
+
+def test_the_front_door_loads_a_layer_only_when_a_name_is_used():
+    """``import wmr_adrc`` loads the errors only; a name loads its layer (PEP 562), and every
+    name of ``__all__`` resolves to the object of the module that defines it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, wmr_adrc as w\n"
+        "heavy = ['numba', 'scipy', 'pydantic', 'wmr_adrc.settings', 'wmr_adrc.physics', 'mujoco']\n"
+        "print([m for m in heavy if m in sys.modules])\n"
+        "w.simulate(w.load_scenario('paper-hermite').replace(duration=0.5, metrics={'after': 0.1}), 'fbtc')\n"
+        "later = ['wmr_adrc.physics', 'wmr_adrc.realtime', 'scipy.interpolate', 'mujoco']\n"
+        "print([m for m in later if m in sys.modules])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    assert out[0] == "[]"  # nothing heavy at import
+    assert out[1] == "[]"  # simulating the kinematic plant loads neither physics, realtime nor interpolation
+    for name in w.__all__:
+        obj = getattr(w, name)
+        assert name in dir(w)
+        home = getattr(obj, "__module__", None)
+        if home and home.startswith("wmr_adrc") and not isinstance(obj, tuple | str):
+            assert getattr(sys.modules[home], getattr(obj, "__name__", name)) is obj
+    assert w.batch is sys.modules["wmr_adrc.batch"]  # a part of the package, by attribute
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = w.nope

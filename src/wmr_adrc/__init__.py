@@ -39,7 +39,8 @@ checks every import, at the top of a module or inside a function):
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from wmr_adrc.errors import (
     ConfigError,
@@ -48,29 +49,71 @@ from wmr_adrc.errors import (
     TrajectoryError,
     WmrAdrcError,
 )
-from wmr_adrc.plants import simulate, simulate_all
-from wmr_adrc.realtime import Command, RealtimeController
-from wmr_adrc.robot import Robot, Signal, Slip
-from wmr_adrc.scenario import load_scenario, scenario_from_dict, scenario_to_toml
-from wmr_adrc.settings import (
-    Actuator,
-    ControllerSettings,
-    Gains,
-    Initial,
-    Metrics,
-    Observer,
-    Physics,
-    Plant,
-    Scenario,
-    Sensor,
-    World,
-)
-from wmr_adrc.simulation import SimulationResult
-from wmr_adrc.simulation.metrics import metrics_from_trajectory
-from wmr_adrc.trajectories import BSplineReference, Circle, FigureEight, Hermite, Polynomial, Reference
 
-if TYPE_CHECKING:  # planning is imported on first use (CasADi is heavy)
+if TYPE_CHECKING:  # the names below load on first use (PEP 562 ``__getattr__``), see _LAZY
     from wmr_adrc.planning import PlannerOptions, PlanningProblem
+    from wmr_adrc.plants import simulate, simulate_all
+    from wmr_adrc.realtime import Command, RealtimeController
+    from wmr_adrc.robot import Robot, Signal, Slip
+    from wmr_adrc.scenario import load_scenario, scenario_from_dict, scenario_to_toml
+    from wmr_adrc.settings import (
+        Actuator,
+        ControllerSettings,
+        Gains,
+        Initial,
+        Metrics,
+        Observer,
+        Physics,
+        Plant,
+        Scenario,
+        Sensor,
+        World,
+    )
+    from wmr_adrc.simulation import SimulationResult
+    from wmr_adrc.simulation.metrics import metrics_from_trajectory
+    from wmr_adrc.trajectories import BSplineReference, Circle, FigureEight, Hermite, Polynomial, Reference
+
+#: where each public name lives: ``import wmr_adrc`` loads only the errors, and a name loads
+#: its layer when first used, so a script that only simulates does not pay for the physics
+#: plant, the real-time API or SciPy's interpolation (PEP 562; as SciPy and NumPy do)
+_LAZY = {
+    "simulate": "wmr_adrc.plants",
+    "simulate_all": "wmr_adrc.plants",
+    "Command": "wmr_adrc.realtime",
+    "RealtimeController": "wmr_adrc.realtime",
+    "Robot": "wmr_adrc.robot",
+    "Signal": "wmr_adrc.robot",
+    "Slip": "wmr_adrc.robot",
+    "load_scenario": "wmr_adrc.scenario",
+    "scenario_from_dict": "wmr_adrc.scenario",
+    "scenario_to_toml": "wmr_adrc.scenario",
+    **dict.fromkeys(
+        ["Actuator", "ControllerSettings", "Gains", "Initial", "Metrics", "Observer", "Physics", "Plant"]
+        + ["Scenario", "Sensor", "World"],
+        "wmr_adrc.settings",
+    ),
+    "SimulationResult": "wmr_adrc.simulation",
+    "metrics_from_trajectory": "wmr_adrc.simulation.metrics",
+    **dict.fromkeys(
+        ["BSplineReference", "Circle", "FigureEight", "Hermite", "Polynomial", "Reference"], "wmr_adrc.trajectories"
+    ),
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        if any(name in layer for layer in LAYERS):  # a part of the package: wmr_adrc.batch, ...
+            return importlib.import_module(f"wmr_adrc.{name}")
+        raise AttributeError(f"module 'wmr_adrc' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # the next access is a plain lookup
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __version__ = "0.1.0"
 

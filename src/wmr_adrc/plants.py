@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from wmr_adrc.physics import simulate_physics
 from wmr_adrc.settings import Scenario
 from wmr_adrc.settings.physics import PLANT_KINDS
 from wmr_adrc.simulation import SimulationResult
@@ -31,6 +30,8 @@ def simulate(
     if plant is not None and plant != scenario.plant.kind:
         scenario = scenario.replace(plant={"kind": plant})  # validated again (slip must be 0 on physics)
     if scenario.plant.kind == "mujoco":
+        from wmr_adrc.physics import simulate_physics  # loaded with the physics plant only
+
         return simulate_physics(scenario, controller)
     return simulate_kinematic(scenario, controller, record=record)
 

@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import BSpline
 
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
@@ -121,6 +120,8 @@ class BSplineReference(Reference):
         self.degree = k
         self.duration = T
         # one BSpline per order and axis; derivatives are exact splines of degree k - order
+        from scipy.interpolate import BSpline  # here, not at import: scipy.interpolate costs ~0.2 s to load
+
         base = BSpline(t, c.T, k, extrapolate=True)
         self._splines = [base] + [base.derivative(m) if m <= k else None for m in (1, 2, 3)]
 
@@ -217,6 +218,8 @@ def basis_matrices(
     -------
     list of ndarray, each shape (p, n)
     """
+    from scipy.interpolate import BSpline  # loaded on first use (see above)
+
     n = knots.size - degree - 1
     eye = BSpline(knots, np.eye(n), degree, extrapolate=True)
     tau = np.asarray(tau, dtype=float)
