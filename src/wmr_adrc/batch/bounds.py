@@ -33,6 +33,8 @@ def study_size(d: dict, n_controllers: int, where: str = "") -> tuple[int, int]:
                 n *= num
         elif isinstance(q.get("values"), list) and q["values"]:
             n *= len(q["values"])
+        elif isinstance(q.get("cases"), dict) and q["cases"]:
+            n *= len(q["cases"])
     samples = d.get("samples", 1)
     if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0:
         n *= samples
@@ -59,9 +61,36 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
     return bound
 
 
+#: what one MuJoCo step of the physics plant costs, in controller samples of the compiled
+#: kinematic kernel: about 10 us (``benchmarks/bench_physics.py``: ~10 ms per simulated
+#: second at a 1 ms timestep) against about 0.08 us (13 M samples/s, ``bench_batch.py``)
+PHYSICS_STEP_COST = 130
+
+
+def _physics_params(d: dict) -> bool:
+    """Whether a study table may put a run on the physics plant (a varied ``plant.kind`` or plant table)."""
+    for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
+        if not isinstance(q, dict):
+            continue
+        keys = [q["key"]] if "key" in q else q.get("keys", [])
+        if isinstance(keys, list) and "plant.kind" in keys and "mujoco" in (q.get("values") or []):
+            return True
+        for case in (q.get("cases") or {}).values() if isinstance(q.get("cases"), dict) else ():
+            plant = case.get("plant") if isinstance(case, dict) else None
+            if isinstance(case, dict) and (
+                case.get("plant.kind") == "mujoco" or (isinstance(plant, dict) and plant.get("kind") == "mujoco")
+            ):
+                return True
+    return False
+
+
 def study_steps(d: dict, runs: int, scn: Scenario) -> int:
-    """Controller samples of the whole study, from the base scenario (the longest varied duration counts)."""
-    duration, T = scn.duration, scn.period
+    """The study's work in controller samples of the kinematic kernel (the longest varied duration counts).
+
+    A study that may run on the physics plant counts every run there: its
+    ``duration / physics.timestep`` MuJoCo steps, each :data:`PHYSICS_STEP_COST` samples.
+    """
+    duration, T, h = scn.duration, scn.period, scn.physics.timestep
     for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
         if not isinstance(q, dict):
             continue
@@ -77,6 +106,10 @@ def study_steps(d: dict, runs: int, scn: Scenario) -> int:
             duration = max(duration, max(nums))
         if "sample_time" in keys and nums and min(nums) > 0:
             T = min(T, min(nums))
+        if "physics.timestep" in keys and nums and min(nums) > 0:
+            h = min(h, min(nums))
+    if scn.plant.kind == "mujoco" or _physics_params(d):
+        return runs * (int(duration / min(T, h)) + 1) * PHYSICS_STEP_COST
     return runs * (int(duration / T) + 1)
 
 
@@ -86,13 +119,24 @@ def check_steps(d: dict, runs: int, scn: Scenario, max_steps: int | None, where:
     if max_steps is None and d.get("max_steps") is not None:
         bound = integer(f"{where}max_steps", d["max_steps"], minimum=1)
     steps = study_steps(d, runs, scn)
+    physics = scn.plant.kind == "mujoco" or _physics_params(d)
     if steps > bound:
         hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
         raise ConfigError(
-            f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples = "
+            f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples"
+            f"{' (MuJoCo steps x ' + str(PHYSICS_STEP_COST) + ')' if physics else ''} = "
             f"{steps:.3g} steps exceeds max_steps = {bound:.3g} (about {hours:.3g} h at 13 M "
             f"steps/s); raise it with max_steps = N in the study file or --max-steps N"
         )
 
 
-__all__ = ["MAX_RUNS", "MAX_STEPS", "RUN_BYTES", "check_size", "check_steps", "study_size", "study_steps"]
+__all__ = [
+    "MAX_RUNS",
+    "MAX_STEPS",
+    "PHYSICS_STEP_COST",
+    "RUN_BYTES",
+    "check_size",
+    "check_steps",
+    "study_size",
+    "study_steps",
+]

@@ -7,12 +7,18 @@ import json
 import numpy as np
 import pyarrow as pa
 
-from wmr_adrc.batch.driver import record_run, run_packed
+from wmr_adrc.batch.driver import record_run, run_packed, run_physics
 from wmr_adrc.batch.study import Study
-from wmr_adrc.batch.variants import VariantBuilder
+from wmr_adrc.batch.variants import PhysicsVariant, Variant, VariantBuilder
+from wmr_adrc.physics.simulate import PHYSICS_METRIC_KEYS
 from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
 
 METRIC_COLUMNS = (*METRIC_KEYS, *TAU_KEYS)
+
+
+def metric_columns(study: Study) -> tuple[str, ...]:
+    """The metric columns of a study's table: the physics plant's three more when it runs on it."""
+    return METRIC_COLUMNS + (PHYSICS_METRIC_KEYS if study.uses_physics else ())
 
 
 #: per-process cache of one study's random draws (Monte Carlo samples), keyed by the study's
@@ -46,10 +52,11 @@ def run_chunk(study: Study, builder: VariantBuilder, chunk: int) -> tuple[pa.Tab
     values = study.variant_values(variants, _draws(study))
     nc = len(study.controllers)
     built = [builder.build(study.overrides(vals)) for vals in values]
-    runs = [(var, c) for var in built if not isinstance(var, str) for c in range(nc)]
+    runs = [(var, c) for var in built if isinstance(var, Variant) for c in range(nc)]
     M = run_packed(runs)
+    columns = metric_columns(study)
     cols: dict = {"run": [], "variant": [], "sample": [], "controller": [], "status": [], "t_fail": [], "error": []}
-    mcols: dict = {k: [] for k in METRIC_COLUMNS}
+    mcols: dict = {k: [] for k in columns}
     pvals: list = [[] for _ in study.params]
     series = {}
     j = 0
@@ -62,22 +69,22 @@ def run_chunk(study: Study, builder: VariantBuilder, chunk: int) -> tuple[pa.Tab
             cols["controller"].append(name)
             for i, x in enumerate(vals):
                 pvals[i].append(x)
-            if isinstance(var, str):
-                cols["status"].append("invalid")
-                cols["t_fail"].append(None)
-                cols["error"].append(var)
-                for k in METRIC_COLUMNS:
-                    mcols[k].append(None)
-                continue
-            met = metrics_from_accumulators(M[j], name)
-            j += 1
+            if isinstance(var, PhysicsVariant):
+                met, rec = run_physics(var, name, study.decimate if run in study.record else 0)
+                if rec is not None:
+                    series[run] = rec
+            elif isinstance(var, str):
+                met = {"status": "invalid", "error": var}
+            else:
+                met = metrics_from_accumulators(M[j], name)
+                j += 1
+                if run in study.record:
+                    series[run] = record_run(var, c, study.decimate)
             cols["status"].append(met["status"])
-            cols["t_fail"].append(met["t_fail"])
-            cols["error"].append(None)
-            for k in METRIC_COLUMNS:
+            cols["t_fail"].append(met.get("t_fail"))
+            cols["error"].append(met.get("error"))
+            for k in columns:
                 mcols[k].append(met.get(k))
-            if run in study.record:
-                series[run] = record_run(var, c, study.decimate)
     arrays = {
         "run": pa.array(cols["run"], pa.int64()),
         "variant": pa.array(cols["variant"], pa.int64()),
@@ -88,10 +95,10 @@ def run_chunk(study: Study, builder: VariantBuilder, chunk: int) -> tuple[pa.Tab
         arrays[p.name] = _param_column(p, vals)
     arrays["status"] = pa.array(cols["status"], pa.string())
     arrays["t_fail"] = pa.array(cols["t_fail"], pa.float64())
-    for k in METRIC_COLUMNS:
+    for k in columns:
         arrays[k] = pa.array(mcols[k], pa.float64())
     arrays["error"] = pa.array(cols["error"], pa.string())
     return pa.table(arrays), series
 
 
-__all__ = ["METRIC_COLUMNS", "run_chunk"]
+__all__ = ["METRIC_COLUMNS", "metric_columns", "run_chunk"]

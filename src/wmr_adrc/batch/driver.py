@@ -4,13 +4,15 @@
 exactly as :func:`~wmr_adrc.simulation.simulate` does for one; :func:`run_packed` stacks
 built variants (:class:`~wmr_adrc.batch.variants.Variant`) into its arrays, one compiled
 call per observer order; :func:`record_run` re-runs one with its time series recorded.
+:func:`run_physics` runs a variant on the physics plant (one MuJoCo loop, also ``nogil``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from wmr_adrc.batch.variants import Variant
+from wmr_adrc.batch.variants import PhysicsVariant, Variant
+from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.jit import njit
 from wmr_adrc.simulation import kernel as K
 
@@ -169,4 +171,18 @@ def record_run(var: Variant, c: int, decimate: int) -> dict:
     return {col: rec[:n:decimate, i].copy() for i, col in enumerate(K.REC_COLUMNS)}
 
 
-__all__ = ["record_run", "run_many", "run_packed"]
+def run_physics(var: PhysicsVariant, controller: str, decimate: int = 0) -> tuple[dict, dict | None]:
+    """One run on the physics plant: its metrics (the kinematic plant's keys plus
+    ``slip_ratio_rms``, ``slip_ratio_max``, ``wall_s``) and, when ``decimate`` > 0, every
+    ``decimate``-th sample of its columns; a scenario the plant refuses gives status ``invalid``."""
+    from wmr_adrc.physics import simulate_physics  # MuJoCo loads with the first physics run
+
+    try:
+        res = simulate_physics(var.scenario, controller)
+    except WmrAdrcError as exc:
+        return {"status": "invalid", "error": str(exc).splitlines()[0]}, None
+    series = {k: np.asarray(v)[::decimate].copy() for k, v in res.signals.items()} if decimate else None
+    return dict(res.metrics), series
+
+
+__all__ = ["record_run", "run_many", "run_packed", "run_physics"]

@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from wmr_adrc.batch.driver import run_packed
+from wmr_adrc.batch.driver import run_packed, run_physics
 from wmr_adrc.batch.executors import dask_chunks, dask_connect, local_chunks, resolve_workers
 from wmr_adrc.batch.store import prepare_output, read_results, write_chunk
 from wmr_adrc.batch.study import Study
 from wmr_adrc.batch.summary import summary_table
-from wmr_adrc.batch.variants import VariantBuilder
+from wmr_adrc.batch.variants import PhysicsVariant, Variant, VariantBuilder
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.settings import Scenario, scenario_to_dict
 from wmr_adrc.simulation.metrics import metrics_from_accumulators
@@ -49,8 +49,10 @@ def run_variants(
 
     Returns one dict per run, variant-major (``variant * len(controllers) + c``), each
     with ``variant``, ``controller``, and the keys of
-    :func:`~wmr_adrc.analysis.metrics.metrics_from_accumulators` (``status``
-    ``"invalid"`` and ``error`` for a refused variant).
+    :func:`~wmr_adrc.simulation.metrics.metrics_from_accumulators` (``status``
+    ``"invalid"`` and ``error`` for a refused variant); a variant on the physics plant
+    (``plant.kind = "mujoco"``) has the physics plant's metrics (those keys and the
+    measured slip, ``wall_s``).
     """
     ctrls = tuple(scenario.controllers if controllers is None else controllers)
     # a reference built in code without a TOML form is passed on as the object itself
@@ -63,20 +65,24 @@ def run_variants(
         if not hasattr(local, "b"):
             local.b = VariantBuilder(base, scenario.base_dir, ctrls, scenario=scenario)
         built = [local.b.build(overrides[i]) for i in idx]
-        runs = [(var, c) for var in built if not isinstance(var, str) for c in range(len(ctrls))]
-        return built, run_packed(runs)
+        M = run_packed([(var, c) for var in built if isinstance(var, Variant) for c in range(len(ctrls))])
+        rows, j = [], 0
+        for i, var in zip(idx, built):
+            for name in ctrls:
+                if isinstance(var, str):
+                    met = {"status": "invalid", "error": var}
+                elif isinstance(var, PhysicsVariant):  # in this thread: the MuJoCo loop runs without the GIL
+                    met = run_physics(var, name)[0]
+                else:
+                    met = metrics_from_accumulators(M[j], name)
+                    j += 1
+                rows.append({"variant": int(i), "controller": name, **met})
+        return rows
 
     out = []
     with ThreadPoolExecutor(max_workers=workers) as ex:
-        for idx, (built, M) in zip(parts, ex.map(job, parts)):
-            j = 0
-            for i, var in zip(idx, built):
-                for name in ctrls:
-                    if isinstance(var, str):
-                        out.append({"variant": int(i), "controller": name, "status": "invalid", "error": var})
-                        continue
-                    out.append({"variant": int(i), "controller": name, **metrics_from_accumulators(M[j], name)})
-                    j += 1
+        for rows in ex.map(job, parts):
+            out.extend(rows)
     return out
 
 

@@ -112,6 +112,19 @@ class Study:
         return max(1, min(per, math.ceil(self.n_variants / 8)))
 
     @property
+    def uses_physics(self) -> bool:
+        """Whether some run is on the physics plant (``plant.kind = "mujoco"``, in the base or varied)."""
+        if self.base.get("plant", {}).get("kind") == "mujoco":
+            return True
+        for p in self.grid_params:
+            for v in p.values:
+                o = p.overrides(v)
+                table = o.get("plant")
+                if o.get("plant.kind") == "mujoco" or (isinstance(table, dict) and table.get("kind") == "mujoco"):
+                    return True
+        return False
+
+    @property
     def n_chunks(self) -> int:
         return math.ceil(self.n_variants / self.variants_per_chunk)
 
@@ -122,10 +135,7 @@ class Study:
             "base": self.base,
             "base_dir": str(self.base_dir),
             "controllers": list(self.controllers),
-            "params": [
-                {"name": p.name, "keys": list(p.keys), "kind": p.kind, "values": list(p.values), "spec": list(p.spec)}
-                for p in self.params
-            ],
+            "params": [p.to_dict() for p in self.params],
             "samples": self.samples,
             "seed": self.seed,
             "chunk_size": self.chunk_size,
@@ -175,8 +185,11 @@ class Study:
         return out
 
     def overrides(self, values: list) -> dict:
-        """``{dotted key: value}`` of one variant."""
-        return {k: v for p, v in zip(self.params, values) for k in p.keys}
+        """``{dotted key: value}`` of one variant (parameters in file order: a later case wins)."""
+        out: dict = {}
+        for p, v in zip(self.params, values):
+            out.update(p.overrides(v))
+        return out
 
 
 STUDY_KEYS = (
@@ -247,9 +260,12 @@ def study_from_table(
     names = [p.name for p in params]
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}param: two parameters named {next(n for n in names if names.count(n) > 1)!r}")
-    keys = [k for p in params for k in p.keys]
-    if len(set(keys)) != len(keys):
-        raise ConfigError(f"{where}param: key {next(k for k in keys if keys.count(k) > 1)!r} is varied twice")
+    seen: set = set()
+    for p in params:  # a key set twice: only a later cases parameter may (its case wins)
+        twice = [k for k in p.keys if k in seen]
+        if twice and p.kind != "cases":
+            raise ConfigError(f"{where}param: key {twice[0]!r} is varied twice")
+        seen.update(p.keys)
     has_random = any(p.random for p in params)
     samples = integer(f"{where}samples", d.get("samples", 1), minimum=1)
     if samples > 1 and not has_random:
@@ -336,9 +352,7 @@ def _check_values(study: Study, where: str) -> None:
         for v in probes:
             try:
                 with BUILD_LOCK:
-                    scenario_from_dict(
-                        apply_overrides(study.base, {k: v for k in p.keys}), study.base_dir, reference=ref
-                    )
+                    scenario_from_dict(apply_overrides(study.base, p.overrides(v)), study.base_dir, reference=ref)
             except ConfigError as exc:
                 msg = str(exc)
                 named = msg.split(":", 1)[0]
@@ -349,9 +363,7 @@ def _check_values(study: Study, where: str) -> None:
 
 def study_from_dict(d: dict) -> Study:
     """Inverse of :meth:`Study.to_dict` (used to ship a study to Dask workers)."""
-    params = tuple(
-        Param(p["name"], tuple(p["keys"]), p["kind"], tuple(p["values"]), tuple(p["spec"])) for p in d["params"]
-    )
+    params = tuple(Param.from_dict(p) for p in d["params"])
     return Study(
         name=d["name"],
         base=d["base"],

@@ -16,6 +16,10 @@ and depends on few keys is built once per distinct value and shared:
 
 Per variant there remain the dict copies along the varied keys, the scenario checks
 and the small vectors ``sp``, ``cp``, ``cs`` (~0.1 ms).
+
+A variant on the physics plant (``plant.kind = "mujoco"``, in the base scenario or
+varied) is a :class:`PhysicsVariant`: its checked scenario, run whole by
+:func:`wmr_adrc.physics.simulate_physics` (the MuJoCo model is built per run).
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ import numpy as np
 from wmr_adrc.batch.overrides import BUILD_LOCK, REFERENCE_KEYS, apply_overrides, base_scenario, touches_reference
 from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.scenario.io import scenario_from_dict
+from wmr_adrc.settings import Scenario
+from wmr_adrc.settings.physics import check_physics_plant
 from wmr_adrc.simulation.setup import (
     ObserverArrays,
     check_start_speed,
@@ -118,6 +124,13 @@ class Variant:
     scenario: object
 
 
+@dataclass
+class PhysicsVariant:
+    """A variant on the physics plant: its scenario, checked for the plant (run by ``simulate_physics``)."""
+
+    scenario: Scenario
+
+
 class VariantBuilder:
     """Builds :class:`Variant` s of one base scenario dict; not thread-safe (one per thread)."""
 
@@ -132,7 +145,7 @@ class VariantBuilder:
         self._dtabs = _LRU(16)
         self._noise = _LRU(16)
 
-    def build(self, overrides: dict) -> Variant | str:
+    def build(self, overrides: dict) -> Variant | PhysicsVariant | str:
         """The variant's arrays, or the one-line message of why its scenario is refused."""
         d = apply_overrides(self.base, overrides)
         own_ref = touches_reference(overrides)
@@ -142,6 +155,9 @@ class VariantBuilder:
                     scn = scenario_from_dict(d, self.base_dir)
             else:
                 scn = scenario_from_dict(d, self.base_dir, reference=self._base_ref)
+            if scn.plant.kind == "mujoco":
+                check_physics_plant(scn)
+                return PhysicsVariant(scn)
             ic = initial_condition(scn)
             cps = [controller_params(scn, c) for c in self.controllers]
             check_start_speed(scn, ic.v, cp=cps[0] if cps else None)
@@ -192,4 +208,4 @@ class VariantBuilder:
         )
 
 
-__all__ = ["REFERENCE_KEYS", "Variant", "VariantBuilder"]
+__all__ = ["REFERENCE_KEYS", "PhysicsVariant", "Variant", "VariantBuilder"]
