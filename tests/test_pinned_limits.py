@@ -1,0 +1,157 @@
+"""The exact limit checks of the actuator stage, at their boundaries (issue 13: mutants of
+``command_within_limits`` and ``step_within_limits`` — ``<=`` made ``<``, ``and`` made ``or`` —
+survived the stage's own tests, which reach them only when rounding crosses a limit).
+
+The robot here has r = 0.5 m and b = 0.25 m, so the wheel speeds (2)-(3)
+``omega = (v +- b w) / r = 2 v +- w / 2`` are exact in floating point and each case sits
+exactly on, or one step beyond, one limit while the others hold.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wmr_adrc.controllers.laws import CP, actuator_stage, command_within_limits, step_within_limits
+
+INF = math.inf
+
+
+def _cp(W=INF, A=INF, V=INF, Wb=INF, T=0.5):
+    cp = np.zeros(len(CP))
+    cp[CP.r], cp[CP.b], cp[CP.T] = 0.5, 0.25, T
+    cp[CP.max_wheel], cp[CP.max_wacc], cp[CP.max_v], cp[CP.max_w] = W, A, V, Wb
+    return cp
+
+
+COMMANDS = [
+    # v, w, within?   (omega_r = 2 v + w/2, omega_l = 2 v - w/2; |omega| <= 4, |v| <= 1.5, |w| <= 6)
+    (1.0, 4.0, True),  # omega_r = 4 exactly
+    (1.0, -4.0, True),  # omega_l = 4 exactly
+    (-1.0, 4.0, True),  # omega_l = -4 exactly
+    (1.0, 5.0, False),  # omega_r = 4.5 alone beyond (omega_l = -0.5)
+    (1.0, -5.0, False),  # omega_l = 4.5 alone beyond
+    (-1.0, -5.0, False),  # omega_r = -4.5 alone beyond
+]
+V_CASES = [(1.5, 0.0, True), (-1.5, 0.0, True), (math.nextafter(1.5, 2.0), 0.0, False), (-1.75, 0.0, False)]
+W_CASES = [(0.0, 6.0, True), (0.0, -6.0, True), (0.0, math.nextafter(6.0, 7.0), False), (0.0, -6.5, False)]
+
+
+@pytest.mark.parametrize("v, w, within", COMMANDS)
+def test_each_wheel_speed_limit_alone_exactly(v, w, within):
+    assert command_within_limits(_cp(W=4.0), v, w) is within
+
+
+@pytest.mark.parametrize("v, w, within", V_CASES)
+def test_the_speed_limit_alone_exactly(v, w, within):
+    assert command_within_limits(_cp(V=1.5), v, w) is within
+
+
+@pytest.mark.parametrize("v, w, within", W_CASES)
+def test_the_turn_rate_limit_alone_exactly(v, w, within):
+    assert command_within_limits(_cp(Wb=6.0), v, w) is within
+
+
+def test_one_limit_crossed_is_enough_whatever_the_others():
+    cp = _cp(W=4.0, V=1.5, Wb=6.0)
+    assert command_within_limits(cp, 1.0, 4.0)  # on two limits (omega_r = 4), inside the rest
+    assert not command_within_limits(cp, 1.0, 5.0)  # the right wheel alone
+    assert not command_within_limits(cp, 0.5, -6.5)  # |w| alone (omega = -2.25, 4.25: the left wheel too)
+    assert not command_within_limits(_cp(W=10.0, V=1.5, Wb=6.0), 1.75, 0.0)  # |v| alone
+    assert not command_within_limits(_cp(W=10.0, V=1.5, Wb=6.0), 0.0, 6.5)  # |w| alone
+    assert not command_within_limits(cp, math.nan, 0.0) and not command_within_limits(cp, 0.0, math.nan)
+
+
+STEPS = [
+    # (v0, w0) -> (v1, w1) with A T = 2 * 0.5 = 1 rad/s per sample
+    (0.0, 0.0, 0.5, 0.0, True),  # both wheels step by 1 exactly
+    (0.0, 0.0, 0.25, 1.0, True),  # right wheel by 1 exactly, left by 0
+    (0.0, 0.0, 0.25, -1.0, True),  # left wheel by 1 exactly
+    (0.0, 0.0, 0.25, 1.5, False),  # right wheel alone by 1.25
+    (0.0, 0.0, 0.25, -1.5, False),  # left wheel alone by 1.25
+    (0.5, 0.0, 0.0, 0.0, True),  # down by 1 exactly
+    (0.5, 0.0, -(2.0**-53), 0.0, False),  # down by 1 + 2^-52: one ulp beyond
+]
+
+
+@pytest.mark.parametrize("v0, w0, v1, w1, ok", STEPS)
+def test_each_wheel_step_limit_alone_exactly(v0, w0, v1, w1, ok):
+    assert step_within_limits(_cp(A=2.0), v0, w0, v1, w1) is ok
+
+
+def test_a_wheel_step_of_nan_is_not_within():
+    assert not step_within_limits(_cp(A=2.0), 0.0, 0.0, math.nan, 0.0)
+
+
+def test_a_ramp_beyond_the_budget_holds_w():
+    """When the speed ramp of the last sample already used more than the step budget r A T
+    (``|v - v_prev| > r A T``: a robot pushed, a reset), no budget is left for a w step:
+    the stage keeps w at its previous value, whichever way the request points."""
+    cp = _cp(A=2.0, T=0.5)  # r A T = 0.5 m/s per sample
+    for u2 in (-3.0, 0.2, 3.0):
+        for v, v_prev in ((0.9, 0.2), (-0.9, -0.2)):  # a ramp of 0.7 > 0.5
+            a, w, vn = actuator_stage(cp, v, v_prev, 0.4, 0.0, u2)
+            assert w == 0.4
+            assert a == 0.0 and vn == v
+
+
+@pytest.mark.parametrize("u1, u2", [(0.3, math.nan), (math.nan, 50.0), (math.inf, 0.1), (0.2, -math.inf)])
+def test_a_non_finite_request_is_passed_on_unchanged(u1, u2):
+    """With limits set, a non-finite request leaves the stage as it came, v_next = v + T u1 (13)
+    (the callers detect it and stop the run): it is never clipped into a finite command."""
+    v, T = 0.4, 0.5
+    a, w, vn = actuator_stage(_cp(W=4.0, A=2.0, V=1.5, Wb=6.0, T=T), v, v, 0.1, u1, u2)
+    assert (a == u1 or math.isnan(a) and math.isnan(u1)) and (w == u2 or math.isnan(w) and math.isnan(u2))
+    want = v + T * u1
+    assert vn == want or math.isnan(vn) and math.isnan(want)
+
+
+# ------------------------------------------------------------------ when rounding crosses a limit
+R, B = 0.1, 0.15  # the paper's robot: wheel speeds (v +- b w) / r round
+MARGIN = 1.0 - 1.0e-12  # LIMIT_MARGIN
+SHRINK = (1.0e-12, 1.0e-9, 1.0e-6, 1.0e-3, 0.5, 1.0)
+
+
+def _within(W, v, w):
+    return abs((v + B * w) / R) <= W and abs((v - B * w) / R) <= W
+
+
+def _stage_wheel_limit(W, v, w_prev, u2):
+    """The stage's w under a wheel-speed limit alone (others inf), written from its docstring:
+    clip w into |v| + b |w| <= r W with the margin, then, if the exact check still fails,
+    move w towards the hold point w_prev by the factors 1 - d until it passes."""
+    m_w = max((R * W - abs(v)) / B * MARGIN, 0.0)
+    w = min(max(u2, -m_w), m_w)
+    if not _within(W, v, w):
+        dw = w - w_prev
+        for d in SHRINK:
+            w = w_prev + dw * (1.0 - d)
+            if _within(W, v, w):
+                break
+    return w
+
+
+def test_rounding_that_crosses_the_wheel_limit_moves_w_towards_the_hold_point():
+    """Speeds a few ulp below the wheel limit r W, where the margin cannot absorb the rounding of
+    (v + b w) / r: the stage's w is, bit for bit, the first shrink towards w_prev that passes the
+    exact check; the cases include shrinks that stop short of the hold point."""
+    rng = np.random.default_rng(5)
+    partial = 0
+    for _ in range(400):
+        W = rng.uniform(5.0, 20.0)
+        v = R * W
+        for _ in range(int(rng.integers(0, 4))):
+            v = math.nextafter(v, 0.0)
+        w_prev = float(rng.choice([0.0, 1e-15, -2e-15, 3e-15]))
+        u2 = rng.normal(0.0, 5.0)
+        want = _stage_wheel_limit(W, v, w_prev, u2)
+        cp = _cp(W=W, T=0.01)
+        cp[CP.r], cp[CP.b] = R, B
+        a, w, vn = actuator_stage(cp, v, v, w_prev, 0.0, u2)
+        assert w == want
+        assert _within(W, v, w) or w == w_prev
+        m_w = max((R * W - abs(v)) / B * MARGIN, 0.0)
+        partial += w not in (w_prev, min(max(u2, -m_w), m_w))
+    assert partial >= 10  # the fallback ran, and stopped before the hold point, in many cases (13 here)
