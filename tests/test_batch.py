@@ -334,3 +334,20 @@ def test_categorical_and_list_values(short, tmp_path):
     ).metrics
     assert _close(m["rmse_after"], rows[3]["rmse_after"]) and rows[3]["status"] == "ok"
     assert (tmp_path / "c" / "figures" / "distribution.png").exists()
+
+
+def test_variants_reuse_the_base_sections_they_do_not_vary(short):
+    """A variant validates only the sections it varies: the others are the base's very objects;
+    a varied one is built (and checked) again, with the scenario's message when refused."""
+    from wmr_adrc.batch.variants import VariantBuilder
+
+    b = VariantBuilder(scenario_to_dict(short), short.base_dir, CTRLS, scenario=short)
+    var = b.build({"slip.mu_t": 0.2, "disturbance.x.amplitude": 1.0})
+    s = var.scenario
+    assert s.gains is b.base_scenario.gains and s.robot is b.base_scenario.robot
+    assert s.disturbance_y is b.base_scenario.disturbance_y
+    assert s.slip.mu_t == 0.2 and s.slip is not b.base_scenario.slip
+    assert s.disturbance_x.sinusoids[0][0] == 1.0
+    assert b.build({"gains.observer_bandwidth": -1.0}) == "gains.observer_bandwidth: must be > 0, got -1.0"
+    equal = scenario_from_dict(scenario_to_dict(short), short.base_dir, known=b._known)
+    assert equal.gains == short.gains and equal.gains is not b.base_scenario.gains  # equal tables, not the same

@@ -33,7 +33,7 @@ import numpy as np
 
 from wmr_adrc.batch.overrides import BUILD_LOCK, REFERENCE_KEYS, apply_overrides, base_scenario, touches_reference
 from wmr_adrc.errors import WmrAdrcError
-from wmr_adrc.scenario.io import scenario_from_dict
+from wmr_adrc.scenario.io import SECTIONS, scenario_from_dict
 from wmr_adrc.settings import Scenario
 from wmr_adrc.settings.physics import check_physics_plant
 from wmr_adrc.simulation.setup import (
@@ -140,6 +140,13 @@ class VariantBuilder:
         self.controllers = tuple(controllers)
         self.base_scenario = base_scenario(base, self.base_dir, scenario)
         self._base_ref = _StartMemo(self.base_scenario.reference)
+        # the base's sections, by their very tables: a variant validates only what it varies
+        b = self.base_scenario
+        self._known = {sec: (base[sec], getattr(b, sec)) for sec in SECTIONS if sec in base}
+        for ax in ("x", "y"):
+            tab = base.get("disturbance", {}).get(ax)
+            if tab is not None:
+                self._known[f"disturbance.{ax}"] = (tab, getattr(b, f"disturbance_{ax}"))
         self._refs = _LRU(8)
         self._obs = _LRU(4096)
         self._dtabs = _LRU(16)
@@ -152,9 +159,9 @@ class VariantBuilder:
         try:
             if own_ref:
                 with BUILD_LOCK:  # the reference is built now (the planner is not thread-safe)
-                    scn = scenario_from_dict(d, self.base_dir)
+                    scn = scenario_from_dict(d, self.base_dir, known=self._known)
             else:
-                scn = scenario_from_dict(d, self.base_dir, reference=self._base_ref)
+                scn = scenario_from_dict(d, self.base_dir, reference=self._base_ref, known=self._known)
             if scn.plant.kind == "mujoco":
                 check_physics_plant(scn)
                 return PhysicsVariant(scn)

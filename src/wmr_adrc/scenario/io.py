@@ -16,8 +16,10 @@ settings class for its keys.
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
@@ -58,22 +60,37 @@ SECTIONS = {
 TOP_KEYS = ("name", "duration", "dt", "sample_time", "controllers", "disturbance", "reference", *SECTIONS)
 
 
-def scenario_from_dict(d: dict, base_dir: Path | str = Path("."), *, reference: Reference | None = None) -> Scenario:
+def scenario_from_dict(
+    d: dict,
+    base_dir: Path | str = Path("."),
+    *,
+    reference: Reference | None = None,
+    known: Mapping[str, tuple[Any, Any]] | None = None,
+) -> Scenario:
     """Validate a parsed TOML table and build the :class:`~wmr_adrc.Scenario`.
 
     ``reference``: the already-built reference of ``d["reference"]`` (and this duration),
     used instead of building it again (the batch engine shares one between variants).
+    ``known``: sections already built, ``{"gains": (table, Gains), "disturbance.x": (table,
+    Signal), ...}``: a section whose table in ``d`` *is* that very table object (not an
+    equal one) is taken as built (settings objects are immutable); the batch engine's
+    variants share the untouched tables of their base, so only the varied sections are
+    validated again. The scenario's cross-field checks always run.
     """
     d = table("scenario", d)
     check_keys("", d, TOP_KEYS)
+    known = known or {}
     kw = {k: d[k] for k in ("name", "duration", "dt", "sample_time", "controllers") if k in d}
     for sec, cls in SECTIONS.items():  # each checked before the (costly) reference is built
         if sec in d:
-            kw[sec] = cls(**table(sec, d[sec]))
+            done = known.get(sec)
+            kw[sec] = done[1] if done is not None and done[0] is d[sec] else cls(**table(sec, d[sec]))
     dist = table("disturbance", d.get("disturbance", {}))
     check_keys("disturbance", dist, ("x", "y"))
-    kw["disturbance_x"] = signal_from_config("disturbance.x", dist.get("x", {}))
-    kw["disturbance_y"] = signal_from_config("disturbance.y", dist.get("y", {}))
+    for ax in ("x", "y"):
+        key, tab = f"disturbance.{ax}", dist.get(ax, {})
+        done = known.get(key)
+        kw[f"disturbance_{ax}"] = done[1] if done is not None and done[0] is tab else signal_from_config(key, tab)
     if reference is None:
         ref_table = table("reference", d.get("reference", {}))
         if not ref_table:
