@@ -351,3 +351,63 @@ def test_variants_reuse_the_base_sections_they_do_not_vary(short):
     assert b.build({"gains.observer_bandwidth": -1.0}) == "gains.observer_bandwidth: must be > 0, got -1.0"
     equal = scenario_from_dict(scenario_to_dict(short), short.base_dir, known=b._known)
     assert equal.gains == short.gains and equal.gains is not b.base_scenario.gains  # equal tables, not the same
+
+
+def test_paired_comparison_counts_by_hand():
+    import pyarrow as pa
+
+    from wmr_adrc.batch.summary import paired_comparison
+
+    # variants 0-3 in group "x", 4-5 in "y"; fbadrc vs fbtc
+    rows = [  # variant, group, controller, status, rmse_after
+        (0, "x", "fbtc", "ok", 0.2),
+        (0, "x", "fbadrc", "ok", 0.1),  # a <= b
+        (1, "x", "fbtc", "ok", 0.3),
+        (1, "x", "fbadrc", "ok", 0.7),  # a lost (> 0.5), b held
+        (2, "x", "fbtc", "diverged", None),
+        (2, "x", "fbadrc", "ok", 0.4),  # b lost
+        (3, "x", "fbtc", "ok", 0.1),
+        (3, "x", "fbadrc", "diverged", None),  # a lost, b held
+        (4, "y", "fbtc", "ok", 0.6),
+        (4, "y", "fbadrc", "ok", 0.6),  # equal, both lost
+        (5, "y", "fbtc", "ok", 0.05),
+        (5, "y", "fbadrc", "invalid", None),
+    ]
+    t = pa.table(
+        {
+            "variant": [r[0] for r in rows],
+            "g": [r[1] for r in rows],
+            "controller": [r[2] for r in rows],
+            "status": [r[3] for r in rows],
+            "rmse_after": pa.array([r[4] for r in rows], pa.float64()),
+        }
+    )
+    x, y = paired_comparison(t, "fbadrc", "fbtc", by=("g",), lost=0.5)
+    assert (x["g"], x["cells"], x["a_le_b"], x["a_lost"], x["b_lost"], x["a_lost_b_held"]) == ("x", 4, 1, 2, 1, 2)
+    assert x["fbadrc_median"] == pytest.approx(0.4) and x["fbtc_median"] == pytest.approx(0.2)
+    assert (y["cells"], y["a_le_b"], y["a_lost"], y["b_lost"], y["a_lost_b_held"]) == (2, 1, 2, 1, 1)
+    (whole,) = paired_comparison(t, "fbadrc", "fbtc")
+    assert whole["cells"] == 6 and whole["a_lost_b_held"] == 3
+
+
+def test_set_with_an_empty_table_replaces_it_and_facets_are_checked(tmp_path):
+    d = _study(
+        None,
+        {
+            "param": [
+                {"name": "wo", "key": "gains.observer_bandwidth", "values": [5.0, 8.0]},
+                {"name": "w", "key": "disturbance.x.amplitude", "values": [0.0, 1.0]},
+                {"name": "path", "cases": {"a": {}, "b": {"initial": {"x": 0.5}}}},
+            ]
+        },
+    )
+    d["set"] = {**d["set"], "initial": {}}
+    st = study_from_table({**d, "output": {"heatmap": ["wo", "w"], "facet": ["path"]}})
+    assert st.base["initial"] == {} and st.facet == ("path",)
+    res = run_study(st, tmp_path / "o", workers=1)
+    names = sorted(p.name for p in (tmp_path / "o" / "figures").iterdir())
+    assert names == ["distribution.png", "heatmap-a.png", "heatmap-b.png"]
+    for bad in (["wo"], ["path", "wo", "w"], ["nope"]):
+        with pytest.raises(ConfigError, match="output.facet: must name at most two parameters besides"):
+            study_from_table({**d, "output": {"heatmap": ["wo", "w"], "facet": bad}})
+    assert res.table.num_rows == 16

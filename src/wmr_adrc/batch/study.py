@@ -23,6 +23,7 @@ A study is a frozen :class:`Study` built from a TOML table::
     [output]
     metric = "rmse_after"           # the heatmap's metric
     heatmap = ["slip", "wind"]      # two parameter names (default: the first two)
+    facet = ["path"]                # one heatmap figure per value of these parameters (at most two)
     record = [0, 5]                 # run numbers whose time series are kept
     decimate = 10                   # keep every 10th sample of those series
 
@@ -79,6 +80,7 @@ class Study:
     chunk_size: int = 0
     metric: str = "rmse_after"
     heatmap: tuple[str, ...] = ()
+    facet: tuple[str, ...] = ()
     record: tuple[int, ...] = ()
     decimate: int = 1
     source: str = ""
@@ -141,6 +143,7 @@ class Study:
             "chunk_size": self.chunk_size,
             "metric": self.metric,
             "heatmap": list(self.heatmap),
+            "facet": list(self.facet),
             "record": list(self.record),
             "decimate": self.decimate,
             "source": self.source,
@@ -206,7 +209,7 @@ STUDY_KEYS = (
     "max_steps",
 )
 
-OUTPUT_KEYS = ("metric", "heatmap", "record", "decimate")
+OUTPUT_KEYS = ("metric", "heatmap", "facet", "record", "decimate")
 
 
 def study_from_table(
@@ -285,6 +288,12 @@ def study_from_table(
     heat = out.get("heatmap", numeric[:2] if len(numeric) >= 2 else [])
     if not isinstance(heat, list) or (heat and len(heat) != 2) or any(h not in numeric for h in heat):
         raise ConfigError(f"{where}output.heatmap: must name two numeric parameters of {numeric!r}, got {heat!r}")
+    facet = out.get("facet", [])
+    others = [p.name for p in params if p.name not in heat]
+    if not isinstance(facet, list) or len(facet) > 2 or any(f not in others for f in facet) or not heat and facet:
+        raise ConfigError(
+            f"{where}output.facet: must name at most two parameters besides the heatmap's of {others!r}, got {facet!r}"
+        )
     study = Study(
         name=d.get("name", Path(source).stem if source else "study"),
         base=base,
@@ -296,6 +305,7 @@ def study_from_table(
         chunk_size=chunk,
         metric=metric,
         heatmap=tuple(heat),
+        facet=tuple(facet),
         decimate=integer(f"{where}output.decimate", out.get("decimate", 1), minimum=1),
         source=source,
     )
@@ -314,11 +324,12 @@ def study_from_table(
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:
-    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (a ``[set]`` table may use dotted or nested keys)."""
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (a ``[set]`` table may use dotted or nested keys);
+    an empty table stays a value: ``initial = {}`` replaces the table by an empty one."""
     out = {}
     for k, v in d.items():
         key = f"{prefix}.{k}" if prefix else k
-        if isinstance(v, dict):
+        if isinstance(v, dict) and v:
             out.update(_flatten(v, key))
         else:
             out[key] = v
@@ -375,6 +386,7 @@ def study_from_dict(d: dict) -> Study:
         chunk_size=d["chunk_size"],
         metric=d["metric"],
         heatmap=tuple(d["heatmap"]),
+        facet=tuple(d.get("facet", ())),
         record=tuple(d["record"]),
         decimate=d["decimate"],
         source=d["source"],

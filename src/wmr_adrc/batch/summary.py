@@ -43,4 +43,50 @@ def summary_table(table: pa.Table, study: Study | None = None, metric: str | Non
     return "\n".join(lines)
 
 
-__all__ = ["STATUSES", "summary_table"]
+def paired_comparison(
+    table: pa.Table,
+    a: str,
+    b: str,
+    by: tuple[str, ...] = (),
+    metric: str = "rmse_after",
+    lost: float = 0.5,
+) -> list[dict]:
+    """Controller ``a`` against ``b`` on the same variants (the comparison is paired), per group.
+
+    Per combination of the ``by`` columns' values (in order of appearance): ``cells``
+    (variants that ran both), ``a_le_b`` (both ok and a's ``metric`` <= b's), ``a_lost``
+    / ``b_lost`` (diverged, invalid or ``metric`` > ``lost``: the run lost the path) and
+    ``a_lost_b_held`` (a lost where b held), and the median ``metric`` of each.
+    """
+    variant = table.column("variant").to_numpy()
+    ctrl = np.asarray(table.column("controller").to_pylist(), dtype=object)
+    status = np.asarray(table.column("status").to_pylist(), dtype=object)
+    val = table.column(metric).to_numpy(zero_copy_only=False).astype(float)
+    keys = [np.asarray(table.column(k).to_pylist(), dtype=object) for k in by]
+    rows: dict = {}
+    for name, sel in ((a, ctrl == a), (b, ctrl == b)):
+        for i in np.flatnonzero(sel):
+            group = tuple(k[i] for k in keys)
+            ok = status[i] == "ok" and np.isfinite(val[i])
+            rows.setdefault(group, {}).setdefault(int(variant[i]), {})[name] = val[i] if ok else math.nan
+    out = []
+    for group, pairs in rows.items():
+        both = [(p[a], p[b]) for p in pairs.values() if a in p and b in p]
+        va, vb = np.array([x for x, _ in both], float), np.array([y for _, y in both], float)
+        held_a, held_b = va <= lost, vb <= lost  # NaN (failed) compares False: lost
+        out.append(
+            {
+                **dict(zip(by, group)),
+                "cells": len(both),
+                "a_le_b": int(np.sum(va <= vb)),
+                "a_lost": int(np.sum(~held_a)),
+                "b_lost": int(np.sum(~held_b)),
+                "a_lost_b_held": int(np.sum(~held_a & held_b)),
+                f"{a}_median": float(np.nanmedian(va)) if np.isfinite(va).any() else math.nan,
+                f"{b}_median": float(np.nanmedian(vb)) if np.isfinite(vb).any() else math.nan,
+            }
+        )
+    return out
+
+
+__all__ = ["STATUSES", "paired_comparison", "summary_table"]

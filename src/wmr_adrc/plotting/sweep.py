@@ -70,9 +70,17 @@ def _levels(x: np.ndarray):
 
 
 def plot_heatmaps(
-    table: pa.Table, xparam: str, yparam: str, metric: str = "rmse_after", controllers: Sequence[str] | None = None
+    table: pa.Table,
+    xparam: str,
+    yparam: str,
+    metric: str = "rmse_after",
+    controllers: Sequence[str] | None = None,
+    title: str = "",
 ) -> Figure:
-    """Per controller: median ``metric`` over the (xparam, yparam) cells. Returns the Figure."""
+    """Per controller: median ``metric`` over the (xparam, yparam) cells. Returns the Figure.
+
+    ``title``: said first in the figure's title (a facet: ``"path = circle, settings = paper"``).
+    """
     from matplotlib.patches import Rectangle
 
     ctrl = _col(table, "controller").astype(object)
@@ -146,7 +154,9 @@ def plot_heatmaps(
     if im is not None:
         fig.colorbar(im, ax=axes[0].tolist(), label=f"median {metric}")
     fig.suptitle(
-        f"{metric} over {xparam} x {yparam}  (% in a cell: success rate; hatched: all runs failed)", fontsize=10
+        f"{title + ': ' if title else ''}{metric} over {xparam} x {yparam}  "
+        "(% in a cell: success rate; hatched: all runs failed)",
+        fontsize=10,
     )
     return fig
 
@@ -187,15 +197,34 @@ def plot_distribution(table: pa.Table, metric: str = "rmse_after", controllers: 
     return fig
 
 
+def _slug(value: Any) -> str:
+    """A parameter value as a file-name part (``0.5`` -> ``0.5``, ``"traction-hold"`` kept)."""
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(value))
+
+
 def save_sweep_figures(table: pa.Table, study: Any, out_dir: str | Path) -> list[Path]:
-    """Write ``heatmap.png`` (when the study names two parameters) and ``distribution.png``."""
+    """Write ``heatmap.png`` (when the study names two parameters) and ``distribution.png``.
+
+    With ``study.facet`` (one or two parameter names), one heatmap per combination of their
+    values instead: ``heatmap-<value>[-<value>].png``, each over the runs of that combination.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
+    facet = tuple(getattr(study, "facet", ()))
     if len(study.heatmap) == 2:
-        fig = plot_heatmaps(table, study.heatmap[0], study.heatmap[1], study.metric, study.controllers)
-        paths.append(out / "heatmap.png")
-        fig.savefig(paths[-1], dpi=120)
+        cols = [_col(table, f).astype(object) for f in facet]
+        combos = list(dict.fromkeys(zip(*cols))) if facet else [()]
+        for combo in combos:
+            sel = np.ones(table.num_rows, dtype=bool)
+            for c, v in zip(cols, combo):
+                sel &= c == v
+            part = table.filter(sel) if facet else table
+            title = ", ".join(f"{f} = {v}" for f, v in zip(facet, combo))
+            fig = plot_heatmaps(part, study.heatmap[0], study.heatmap[1], study.metric, study.controllers, title)
+            name = "-".join(["heatmap", *(_slug(v) for v in combo)])
+            paths.append(out / f"{name}.png")
+            fig.savefig(paths[-1], dpi=120)
     fig = plot_distribution(table, "rmse_after", study.controllers)
     paths.append(out / "distribution.png")
     fig.savefig(paths[-1], dpi=120)
