@@ -155,3 +155,39 @@ def test_rounding_that_crosses_the_wheel_limit_moves_w_towards_the_hold_point():
         m_w = max((R * W - abs(v)) / B * MARGIN, 0.0)
         partial += w not in (w_prev, min(max(u2, -m_w), m_w))
     assert partial >= 10  # the fallback ran, and stopped before the hold point, in many cases (13 here)
+
+
+def _steps(A, T, v0, w0, v1, w1):
+    """Each wheel's step (2)-(3) from (v0, w0) to (v1, w1) within A T, exactly."""
+    r0, l0 = (v0 + B * w0) / R, (v0 - B * w0) / R
+    r1, l1 = (v1 + B * w1) / R, (v1 - B * w1) / R
+    return abs(r1 - r0) <= A * T and abs(l1 - l0) <= A * T
+
+
+def test_rounding_that_crosses_the_step_limit_moves_u1_towards_zero():
+    """A wheel-acceleration limit so small that A T is below the rounding of (v + T u1 +- b w) / r:
+    the rate-scaled u1 may step a wheel a rounding beyond A T; then u1 shrinks towards 0 by the
+    factors 1 - d, and (u1, v_next) is the first that passes the exact check, bit for bit."""
+    rng = np.random.default_rng(7)
+    T = 0.001
+    partial = 0
+    for _ in range(400):
+        A = 10.0 ** rng.uniform(-4.0, -1.0)  # rad/s^2: A T from 1e-7 to 1e-4 rad/s per sample
+        v, w = rng.uniform(0.1, 1.0), rng.uniform(-1.0, 1.0)
+        u1 = rng.choice([1.0, -1.0]) * 1.0e3
+        cp = _cp(A=A, T=T)
+        cp[CP.r], cp[CP.b] = R, B
+        a, w_out, vn = actuator_stage(cp, v, v, w, u1, w)
+        need, rAT = T * abs(u1), R * A * T * MARGIN  # 1. the rate step scales u1 (w is held)
+        want = u1 * (rAT / need) if need > rAT else u1
+        want_vn = v + T * want
+        if not _steps(A, T, v, w, want_vn, w):  # the next hold point must be feasible
+            a0 = want
+            for d in SHRINK:
+                want = a0 * (1.0 - d)
+                want_vn = v + T * want
+                if _steps(A, T, v, w, want_vn, w):
+                    break
+            partial += want != 0.0
+        assert w_out == w and (a, vn) == (want, want_vn)
+    assert partial >= 100  # the fallback ran and stopped short of u1 = 0 in many cases (255 here)
