@@ -40,6 +40,7 @@ CP = layout(
     max_wheel     # actuator stage (see actuator_stage), inf = unlimited: |omega_r|, |omega_l| <= W [rad/s]
     max_wacc      # wheel-speed change between consecutive commands <= A T [rad/s^2]
     max_v max_w   # |v| <= max_v [m/s], |w| <= max_w [rad/s]
+    max_accel     # traction: body acceleration u1^2 + (v w)^2 <= max_accel^2 [m/s^2]
     r b           # wheel radius, half track [m]
     eso_req       # 1: feed the ESO B_r u_requested (no anti-windup; for comparison only)
 """,
@@ -72,6 +73,9 @@ CS = layout("CS", "v")
 #: relative margin by which the actuator stage aims inside its limits (its exact checks
 #: then rarely have to correct a command)
 LIMIT_MARGIN = 1.0 - 1.0e-12
+#: the same for the traction circle: a few ulps of hypot and the scaling below 1 (the
+#: circle is a friction model, not a hard actuator bound: landing within 1e-14 of it is enough)
+TRACTION_MARGIN = 1.0 - 1.0e-14
 
 
 def tracking_gains(controller_bandwidth: float, damping: float) -> tuple[float, float]:
@@ -163,6 +167,8 @@ def actuator_stage(
       ``|omega_k - omega_{k-1}| <= A T`` (:func:`step_within_limits` from the previous
       command ``(v_prev, w_prev)``); the step is the ramp of v over the previous sample
       plus the new w step, ``|v_k - v_{k-1}| + b |w_k - w_{k-1}| <= r A T``;
+    - with ``max_accel`` set, ``u1^2 + (v_k w_k)^2 <= max_accel^2`` whenever the wheel-rate
+      limit lets w reach it (see 1b; within rounding of the margin below);
     - the hold point of the next sample (``u1 = 0``, w held) satisfies both, so the next
       sample always has a feasible command (the invariant the stage starts from: the
       start command ``(v0, w0)`` must satisfy :func:`command_within_limits`).
@@ -170,6 +176,17 @@ def actuator_stage(
     How: 1. the request is scaled back towards the hold point ``(u1, w) = (0, w_prev)``
     along its own direction until ``T |u1| + b |w - w_prev| <= r A T`` (so the next
     sample keeps the budget for the w step asked now: neither input starves the other);
+    1b. traction (``max_accel`` = A_t, the friction circle mu g): the body acceleration
+    of the command, tangential ``u1 = v'`` and normal ``v w`` (v the speed sent), is
+    scaled back radially into ``u1^2 + (v w)^2 <= A_t^2``: both by the same factor
+    ``A_t / hypot(u1, v w)``, so the direction of the demanded acceleration (the flat
+    ``nu = B_r u`` of (14), whose norm this is) is kept. The same rule holds when
+    ``|v w|`` alone exceeds A_t: w shrinks with u1, the braking or accelerating share
+    included (braking is what brings a too-fast turn back inside the circle). Where the
+    wheel-rate limit of step 2 does not let w come down that far (the motors cannot
+    change faster), u1 then takes only what the circle leaves,
+    ``|u1| <= sqrt(A_t^2 - (v w)^2)`` (0 when ``|v w| > A_t``), and w approaches the
+    circle at the rate limit's pace;
     2. the w step is cut to the budget left by the ramp just done,
     ``b |w - w_prev| <= r A T - |v - v_prev|``, and w to ``|w| <= max_w``,
     ``|v| + b |w| <= r W``; 3. u1 so that ``|v_next| <= max_v``,
@@ -184,7 +201,8 @@ def actuator_stage(
     """
     b = cp[CP.b]
     T = cp[CP.T]
-    if min(min(cp[CP.max_wheel], cp[CP.max_wacc]), min(cp[CP.max_v], cp[CP.max_w])) == np.inf:
+    lim = min(min(cp[CP.max_wheel], cp[CP.max_wacc]), min(cp[CP.max_v], cp[CP.max_w]))
+    if min(lim, cp[CP.max_accel]) == np.inf:
         return u1, u2, v + T * u1  # unlimited: skip the arithmetic (same result, bit for bit)
     if not (np.isfinite(u1) and np.isfinite(u2)):
         return u1, u2, v + T * u1
@@ -198,6 +216,13 @@ def actuator_stage(
         sc = rAT / need
         a = u1 * sc
         w = w_prev + dw * sc
+    A = cp[CP.max_accel]
+    if A < np.inf:  # traction: the friction circle |(v', v w)| <= max_accel, direction kept
+        h = np.hypot(a, v * w)
+        if h > A:
+            f = A * TRACTION_MARGIN / h
+            a *= f
+            w *= f
     budget = max(rAT - abs(v - v_prev), 0.0) / b  # 2. this command's step carries the last ramp
     w = min(max(w, w_prev - budget), w_prev + budget)
     m_w = min(max((rW - abs(v)) / b * LIMIT_MARGIN, 0.0), cp[CP.max_w] * LIMIT_MARGIN)
@@ -208,6 +233,8 @@ def actuator_stage(
             w = w_prev + dw * (1.0 - d)
             if command_within_limits(cp, v, w) and step_within_limits(cp, v_prev, w_prev, v, w):
                 break
+    if A < np.inf and a * a + (v * w) * (v * w) > A * A:  # the w rate limit kept |v w| up: u1 gets what is left
+        a = np.copysign(np.sqrt(max(A * A - (v * w) * (v * w), 0.0)) * TRACTION_MARGIN, a)
     v_max = max(min(cp[CP.max_v], rW - b * abs(w)) * LIMIT_MARGIN, 0.0)
     a = min(max(a, (-v_max - v) / T), (v_max - v) / T)  # 3.
     v_next = min(max(v + T * a, -v_max), v_max)  # (13) v' = u1 over the sample (u1 held)

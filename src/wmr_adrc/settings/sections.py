@@ -120,6 +120,8 @@ class Actuator:
     max_wheel_accel : bound on each wheel's speed change per sample / sample_time [rad/s^2].
     max_v : |v| bound [m/s].
     max_w : |w| bound [rad/s].
+    max_accel : traction limit [m/s^2] (the friction circle mu g): the body acceleration
+        demand, tangential v' and normal v w together, ``v'^2 + (v w)^2 <= max_accel^2``.
     anti_windup : true (default): the ESO and the speed integrator see the limited
         command. false feeds the ESO the requested, unlimited command (for comparison).
     """
@@ -128,11 +130,14 @@ class Actuator:
     max_wheel_accel: Positive | None = None
     max_v: Positive | None = None
     max_w: Positive | None = None
+    max_accel: Positive | None = None
     anti_windup: bool = True
 
     @property
     def limited(self) -> bool:
-        return any(x is not None for x in (self.max_wheel_speed, self.max_wheel_accel, self.max_v, self.max_w))
+        return any(
+            x is not None for x in (self.max_wheel_speed, self.max_wheel_accel, self.max_v, self.max_w, self.max_accel)
+        )
 
 
 @settings("sensor")

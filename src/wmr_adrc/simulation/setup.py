@@ -98,6 +98,7 @@ def controller_params(scenario: Scenario, controller: str) -> np.ndarray:
     cp[CP.max_wacc] = unlimited(a.max_wheel_accel)
     cp[CP.max_v] = unlimited(a.max_v)
     cp[CP.max_w] = unlimited(a.max_w)
+    cp[CP.max_accel] = unlimited(a.max_accel)
     cp[CP.r] = scenario.robot.wheel_radius
     cp[CP.b] = scenario.robot.half_track
     cp[CP.eso_req] = 0.0 if a.anti_windup else 1.0
