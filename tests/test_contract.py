@@ -19,10 +19,14 @@ OBSERVERS = [
     ("resonant", "current"),
     ("resonant", "predictive"),
 ]
-LIMITS = [{}, {"max_wheel_speed": 12.0, "max_wheel_accel": 60.0, "max_v": 1.0, "max_w": 4.0}]
+LIMITS = [
+    {},
+    {"max_wheel_speed": 12.0, "max_wheel_accel": 60.0, "max_v": 1.0, "max_w": 4.0},
+    {"max_wheel_speed": 12.0, "max_accel": 0.5},
+]
 
 
-@pytest.mark.parametrize("limits", LIMITS, ids=["unlimited", "limited"])
+@pytest.mark.parametrize("limits", LIMITS, ids=["unlimited", "limited", "traction"])
 @pytest.mark.parametrize(("kind", "form"), OBSERVERS)
 @pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
 def test_contract(controller, kind, form, limits):
@@ -44,3 +48,16 @@ def test_checker_catches_a_broken_controller(monkeypatch):
     with pytest.raises(ContractError, match=r"^reproduces simulate\(\): sample 10[01]"):
         check_controller(s, "fbadrc")
     assert dataclasses.is_dataclass(s)
+
+
+def test_checker_catches_a_command_past_the_traction_limit(monkeypatch):
+    s = paper(duration=1.0, metrics={"after": 0.5}, actuator={"max_accel": 0.5})
+    real = RealtimeController.update
+
+    def slippery(self, t, pose):
+        c = real(self, t, pose)
+        return c._replace(accel=0.6) if t > 0.1 else c
+
+    monkeypatch.setattr(RealtimeController, "update", slippery)
+    with pytest.raises(ContractError, match=r"^within limits: sample 10[01]: body acceleration"):
+        check_controller(s, "fbtc")

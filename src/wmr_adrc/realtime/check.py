@@ -6,7 +6,9 @@ the loop the simulator runs and checks what a robot relies on:
 - **finite**: every command (v, w, wheel speeds, accel) is finite;
 - **within limits**: ``|v| <= max_v``, ``|w| <= max_w`` and both wheel speeds within
   ``max_wheel_speed``, compared exactly (no tolerance), and consecutive wheel-speed
-  commands within ``max_wheel_accel T`` of the sample before;
+  commands within ``max_wheel_accel T`` of the sample before; with ``max_accel`` the
+  body acceleration ``hypot(accel, v w) <= max_accel`` (or ``accel = 0`` where the
+  wheel-rate limit holds w above the circle, see ``actuator_stage``);
 - **deterministic**: a second controller fed the same samples gives the same commands,
   bit for bit;
 - **bumpless reset**: after ``reset(pose, v0, w0)`` the first command moves at v0, and
@@ -54,6 +56,7 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
     A = math.inf if a.max_wheel_accel is None else a.max_wheel_accel
     max_v = math.inf if a.max_v is None else a.max_v
     max_w = math.inf if a.max_w is None else a.max_w
+    At = math.inf if a.max_accel is None else a.max_accel
 
     def run(ctl):
         ctl.reset((ic.x, ic.y, ic.theta), ic.v)
@@ -72,6 +75,8 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
             step = max(abs(c.omega_r - prev.omega_r), abs(c.omega_l - prev.omega_l))
             if not step <= A * T:
                 _fail("within limits", k, f"wheel-speed step {step!r} > max_wheel_accel T = {A * T!r}")
+        if At < math.inf and not (math.hypot(c.accel, c.v * c.w) <= At or (c.accel == 0.0 and A < math.inf)):
+            _fail("within limits", k, f"body acceleration hypot({c.accel!r}, v w = {c.v * c.w!r}) > max_accel {At!r}")
         if not (
             math.isclose(c.v, rec["v"][k], rel_tol=rtol, abs_tol=1e-15)
             and math.isclose(c.w, rec["w"][k], rel_tol=rtol, abs_tol=1e-15)
