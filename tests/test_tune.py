@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from analysis_scenarios import no_slip
@@ -147,6 +148,7 @@ def test_tune_command_noise_option_overrides_the_scenario(tmp_path, capsys):
         (["--target", "0.1", "--noise-xy", "-1"], "--noise-xy"),
         (["--target", "0.1", "--controller-bandwidth", "a,b"], "--controller-bandwidth"),
         (["--target", "0.1", "--margin", "2"], "--margin"),
+        (["--target", "0.1", "--max-saturation", "1.5"], "--max-saturation"),
     ],
 )
 def test_tune_command_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, match):
@@ -201,3 +203,41 @@ def test_tuner_with_a_resonant_observer_recovers_from_a_transient_miss():
     assert res.recommendation.noise_gain < 0.05 * gpi.recommendation.noise_gain
     leso = tune(no_slip(wind, wind, after=5.0), 0.005, controller_bandwidths=[2.0, 4.0], observer_bandwidths=W_GRID)
     assert leso.recommendation is None  # not reachable on this grid with the paper's ESO
+
+
+def _saturation_after(scenario, point):
+    """Independent of the tuner: the fraction of limited samples with t >= metrics.after."""
+    se = simulate(tuned_scenario(scenario, point), "fbadrc").series
+    k = se["t"] >= scenario.metrics.after - 1e-9
+    return float(np.mean(se["saturated"][k] != 0.0)), se, k
+
+
+@pytest.mark.parametrize("actuator, bound", [({"max_wheel_speed": 60.0}, 0.02), ({"max_accel": 9.81}, 0.005)])
+def test_tuner_honours_the_actuator_limits(actuator, bound):
+    """Unlimited, the paper scenario's recommendation peaks at hundreds of rad/s; with limits
+    every verifying run stays within them, and a pair that meets the rmse only by leaning
+    on the limits after the transient (saturation_after > max_saturation) is not accepted."""
+    base = load_scenario("paper-hermite")
+    grid = {"controller_bandwidths": [2.0, 6.0], "observer_bandwidths": [20.0, 41.1, 85.0]}
+    free = tune(base, 0.1, **grid)
+    assert free.meets_target is True and free.measured["peak_wheel_speed"] > 200.0
+    s = base.replace(actuator=actuator)
+    r = tune(s, 0.1, max_saturation=bound, **grid)
+    assert r.limited and r.rounds[0].point == free.recommendation
+    W = actuator.get("max_wheel_speed", math.inf)
+    At = actuator.get("max_accel", math.inf)
+    rejected = 0
+    for rd in r.rounds:
+        m = rd.measured
+        assert m["peak_wheel_speed"] <= W and m["peak_accel_after"] <= At
+        sat, se, k = _saturation_after(s, rd.point)
+        assert m["saturation_fraction_after"] == pytest.approx(sat, abs=1e-12)
+        assert np.max(np.hypot(se["u1"][k], se["v"][k] * se["w"][k])) <= At
+        if m["rmse_after"] <= 0.1 and sat > bound:
+            rejected += 1
+    assert rejected >= 1  # the limits changed the outcome
+    if r.meets_target:
+        assert r.measured["saturation_fraction_after"] <= bound and r.measured["rmse_after"] <= 0.1
+    # with the bound relaxed to 1 the first pair is accepted as before
+    loose = tune(s, 0.1, max_saturation=1.0, **grid)
+    assert len(loose.rounds) == 1 and loose.meets_target is True

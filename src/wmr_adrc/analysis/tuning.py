@@ -19,6 +19,16 @@ are outside the steady-state linear model), that pair and every pair slower in b
 bandwidths are dropped, the design target is lowered by the measured/predicted ratio
 (at most 4x per round), and the choice is made again, up to ``rounds`` times. Every
 round is reported.
+
+Actuator limits (``[actuator]``: wheel speed and acceleration, v, w, the traction limit
+``max_accel``) are outside the linear model too. When the scenario sets any, the
+verifying simulation runs with them (so its commands are within them), and a pair meets
+the target only if, besides its ``rmse_after``, the actuator stage limited its commands
+in at most ``max_saturation`` (default 2 %) of the samples from ``metrics.after`` on
+(``saturation_fraction_after``): gains that lean on the limits in steady state track by
+saturating, which the prediction does not describe and which on a real robot is where
+the wheels start to slide. Such a pair is dropped with every pair faster in both
+bandwidths, and the choice is made again for the same design target.
 """
 
 from __future__ import annotations
@@ -75,6 +85,8 @@ class TuningResult:
     points: tuple[TuningPoint, ...] = field(repr=False)
     rounds: tuple[TuningRound, ...]
     noise_simulated: bool
+    limited: bool = False  # the scenario sets actuator limits: the target bounds the saturation after
+    max_saturation: float = 0.02
 
     @property
     def recommendation(self) -> TuningPoint | None:
@@ -89,7 +101,7 @@ class TuningResult:
         m = self.measured
         if m is None:
             return None
-        return m.get("status") == "ok" and m.get("rmse_after") is not None and m["rmse_after"] <= self.target
+        return _meets(m, self.target, self.max_saturation if self.limited else None)
 
     def curve(self, controller_bandwidth: float) -> list[TuningPoint]:
         """The points of one gamma_c, by increasing w_o (the trade-off curve)."""
@@ -106,6 +118,8 @@ class TuningResult:
             "margin": self.margin,
             "max_command_noise": self.max_command_noise,
             "noise_simulated": self.noise_simulated,
+            "actuator_limited": self.limited,
+            "max_saturation": self.max_saturation if self.limited else None,
             "meets_target": self.meets_target,
             "recommendation": pt(self.recommendation),
             "measured": self.measured,
@@ -113,6 +127,40 @@ class TuningResult:
                 {"design_target": r.design_target, "point": pt(r.point), "measured": r.measured} for r in self.rounds
             ],
         }
+
+
+def _meets(m: dict, target: float, max_saturation: float | None) -> bool:
+    """A verifying run meets the target: ok, rmse_after <= target and (with limits) saturation after bounded."""
+    ok = m.get("status") == "ok" and m.get("rmse_after") is not None and m["rmse_after"] <= target
+    if not ok or max_saturation is None:
+        return ok
+    sat = m.get("saturation_fraction_after")
+    return sat is not None and sat <= max_saturation
+
+
+def verify_point(scenario: Scenario, point: TuningPoint) -> dict:
+    """Simulate FBADRC with the point's gains; its metrics, plus the actuator figures of the metrics window.
+
+    ``saturation_fraction_after``: fraction of the samples from ``metrics.after`` on in
+    which the actuator stage limited the command; ``peak_wheel_speed_after`` [rad/s] and
+    ``peak_accel_after`` = max ``hypot(v', v w)`` [m/s^2] over the same samples.
+    """
+    from wmr_adrc.simulation import simulate
+    from wmr_adrc.simulation.setup import metrics_start
+
+    try:
+        r = simulate(tuned_scenario(scenario, point), "fbadrc")
+    except WmrAdrcError as exc:  # pragma: no cover - a valid grid point always builds
+        return {"status": f"error: {exc}"}
+    m = dict(r.metrics)
+    se = r.series
+    k0 = metrics_start(scenario)
+    sat = se["saturated"][k0:]
+    if m.get("status") == "ok" and len(sat):
+        m["saturation_fraction_after"] = float(np.mean(sat != 0.0))
+        m["peak_wheel_speed_after"] = float(max(np.max(np.abs(se["omega_r"][k0:])), np.max(np.abs(se["omega_l"][k0:]))))
+        m["peak_accel_after"] = float(np.max(np.hypot(se["u1"][k0:], se["v"][k0:] * se["w"][k0:])))
+    return m
 
 
 def _finite(v):
@@ -215,6 +263,7 @@ def tune(
     observer_bandwidths: Iterable[float] | None = None,
     verify: bool = True,
     rounds: int = 6,
+    max_saturation: float = 0.02,
 ) -> TuningResult:
     """Recommend (gamma_c, w_o) for FBADRC on ``scenario`` so that rmse_after <= target.
 
@@ -233,6 +282,9 @@ def tune(
         The first choice is made for ``margin * target`` (0 < margin <= 1).
     verify : bool
         Simulate each recommendation and adapt (up to ``rounds`` choices).
+    max_saturation : float
+        With actuator limits in the scenario: the largest fraction of the samples from
+        ``metrics.after`` on in which the verifying run's commands may be limited (0..1).
     """
     if not (math.isfinite(target) and target > 0):
         raise ConfigError(f"--target: must be > 0 [m], got {target!r}")
@@ -240,6 +292,8 @@ def tune(
         raise ConfigError(f"--margin: must be in (0, 1], got {margin!r}")
     if max_command_noise is not None and not (max_command_noise > 0):
         raise ConfigError(f"--max-command-noise: must be > 0, got {max_command_noise!r}")
+    if not (0.0 <= max_saturation <= 1.0):
+        raise ConfigError(f"--max-saturation: must be in [0, 1], got {max_saturation!r}")
     if noise_xy is None:
         noise_xy = scenario.sensor.noise_xy
     elif not (math.isfinite(noise_xy) and noise_xy >= 0):
@@ -247,6 +301,8 @@ def tune(
     elif noise_xy != scenario.sensor.noise_xy:  # simulate the noise that the design assumes
         scenario = scenario.replace(sensor=dict(scenario.to_dict()["sensor"], noise_xy=float(noise_xy)))
     pts = tradeoff(scenario, noise_xy, controller_bandwidths, observer_bandwidths)
+    limited = scenario.actuator.limited
+    bound = max_saturation if limited else None
     design = margin * target
     out: list[TuningRound] = []
     cands = list(pts)
@@ -254,20 +310,24 @@ def tune(
         p = recommend(cands, design, max_command_noise)
         if p is None:
             break
-        measured = None
-        if verify:
-            from wmr_adrc.simulation import simulate
-
-            try:
-                measured = simulate(tuned_scenario(scenario, p), "fbadrc", record=False).metrics
-            except WmrAdrcError as exc:  # pragma: no cover - a valid grid point always builds
-                measured = {"status": f"error: {exc}"}
+        measured = verify_point(scenario, p) if verify else None
         out.append(TuningRound(design, p, measured))
-        if not verify:
+        if measured is None:
             break
-        m = measured.get("rmse_after") if measured is not None and measured.get("status") == "ok" else None
+        if _meets(measured, target, bound):
+            break
+        m = measured.get("rmse_after") if measured.get("status") == "ok" else None
         if m is not None and m <= target:
-            break
+            # on target, but only by leaning on the actuator limits after the transient:
+            # drop this pair and every pair faster in both bandwidths (they ask for more)
+            cands = [
+                q
+                for q in cands
+                if not (
+                    q.controller_bandwidth >= p.controller_bandwidth and q.observer_bandwidth >= p.observer_bandwidth
+                )
+            ]
+            continue
         # missed: the model under-predicted (slip, v ~ 0, a transient still running at
         # metrics.after). Drop this pair and every pair slower in both bandwidths, and
         # lower the design target by the ratio seen (at most 4x per round).
@@ -278,7 +338,9 @@ def tune(
         ]
         ratio = (m / p.predicted_rmse) if m is not None and p.predicted_rmse > 0 else 2.0
         design = min(design, max(design / 4.0, 0.9 * target / max(ratio, 1e-9)))
-    return TuningResult(target, float(noise_xy), margin, max_command_noise, pts, tuple(out), verify)
+    return TuningResult(
+        target, float(noise_xy), margin, max_command_noise, pts, tuple(out), verify, limited, max_saturation
+    )
 
 
 __all__ = [
@@ -290,4 +352,5 @@ __all__ = [
     "tradeoff",
     "tune",
     "tuned_scenario",
+    "verify_point",
 ]

@@ -49,6 +49,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--observer-bandwidth-max", type=float, default=None, help="upper end of the w_o grid [rad/s]")
     p.add_argument("--margin", type=float, default=0.8, help="design for margin x target first (default 0.8)")
+    p.add_argument(
+        "--max-saturation",
+        type=float,
+        default=0.02,
+        help="with [actuator] limits: largest fraction of samples after metrics.after with limited commands (0.02)",
+    )
     p.add_argument("--no-verify", action="store_true", help="do not simulate the recommendation")
     p.add_argument("--out", help="output directory (default out/NAME-tune)")
     p.add_argument("--no-figures", action="store_true", help="skip the trade-off figure")
@@ -128,10 +134,21 @@ def report(result: TuningResult, scenario: Scenario) -> str:
         f"{'max_error_after [m]':<22}{rec.max_error:>12.4g}{_fmt(m.get('max_error_after')):>12}",
         f"{'tau_rmse_after [m/s2]':<22}{rec.tau_rmse:>12.4g}{_fmt(tau_m):>12}",
         f"{'peak_wheel_speed':<22}{'':>12}{_fmt(m.get('peak_wheel_speed')):>12}   [rad/s]",
+        f"{'peak_wheel_after':<22}{'':>12}{_fmt(m.get('peak_wheel_speed_after')):>12}   [rad/s]",
+        f"{'peak_accel_after':<22}{'':>12}{_fmt(m.get('peak_accel_after')):>12}   [m/s2] hypot(v', v w)",
+        f"{'saturation_after':<22}{'':>12}{_fmt(m.get('saturation_fraction_after')):>12}",
         f"{'control_effort':<22}{'':>12}{_fmt(m.get('control_effort')):>12}",
         f"noise gain ||noise -> nu||_2 = {rec.noise_gain:.4g} 1/s^2"
         + (f" -> command noise std {rec.command_noise:.4g} m/s^2" if result.noise_xy > 0 else ""),
     ]
+    if result.limited:
+        a = scenario.actuator
+        lim = ", ".join(
+            f"{k} = {getattr(a, k):g}"
+            for k in ("max_wheel_speed", "max_wheel_accel", "max_v", "max_w", "max_accel")
+            if getattr(a, k) is not None
+        )
+        lines.append(f"actuator limits ({lim}): the target also asks for saturation_after <= {result.max_saturation:g}")
     if result.meets_target is not None:
         lines.append(f"meets target in simulation: {'yes' if result.meets_target else 'NO'}")
     from wmr_adrc.analysis.frequency.caveats import model_caveats
@@ -166,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
         controller_bandwidths=gammas,
         observer_bandwidths=omegas,
         verify=not args.no_verify,
+        max_saturation=args.max_saturation,
     )
     try:
         out.mkdir(parents=True, exist_ok=True)
