@@ -4,18 +4,16 @@ Grid: wheel-floor friction x wind drag k [N s/m] x the three controllers, on a c
 (R 1.5 m, 0.5 m/s) and on ``paper-hermite`` started on its reference, with the wind of
 (60) (1.5 + 2.5 sin 4t m/s on both axes) acting as a force F = k (Delta - v_body) on the
 chassis (``physics.disturbance = "force"``), no slip model (slip comes from contact).
-Two settings per cell: the paper's (no actuator limits) and "traction-aware", which today
-can only mean the existing wheel-acceleration limit ``max_wheel_accel = mu g / r`` (it
-bounds the tangential acceleration; the friction-circle limit ``[actuator] max_accel`` on
-v' and v w together needs a hook in ``controllers/laws.py``, not built yet). FSMC uses a
-boundary layer of 0.3 (sign() is not realisable on motors).
+Three settings per cell: the paper's (no actuator limits), ``wheel_acc`` (the
+wheel-acceleration limit ``max_wheel_accel = mu g / r``: it bounds the tangential
+acceleration only) and ``max_accel`` (the friction circle ``[actuator] max_accel = mu g``
+on v' and v w together, see ``controllers.laws.actuator_stage``). FSMC uses a boundary
+layer of 0.3 (sign() is not realisable on motors).
 
 Prints one row per (reference, friction, drag, settings): rmse_after [m] of each
 controller, or ``div`` when the run diverged; then per (settings, friction) how often
 FBADRC's rmse_after <= FBTC's, and in how many cells FBADRC lost the path (diverged or
-rmse_after > #: R 1.5 m at 0.5 m/s, counter-clockwise from the origin heading +x
-CIRCLE = {"kind": "circle", "center": [0.0, 1.5], "radius": 1.5, "speed": 0.5, "start_angle_deg": -90.0}
-LOST = 0.5 m) where FBTC held it.
+rmse_after > LOST = 0.5 m) where FBTC held it.
 
 Run: ``python examples/physics_robustness.py [--full] [--duration S]``. The default grid is
 reduced (friction 0.1, 1; drag 0, 1); ``--full`` runs friction 0.05, 0.1, 0.2, 0.5, 1 x
@@ -71,7 +69,12 @@ def main(argv=None) -> None:
     tally: dict = {}
     for mu, k in itertools.product(frictions, drags):
         phys = Physics(friction=mu, disturbance="force", drag=k)
-        for label, act in (("paper", {}), ("traction", {"max_wheel_accel": mu * 9.81 / 0.1})):
+        settings = (
+            ("paper", {}),
+            ("wheel_acc", {"max_wheel_accel": mu * 9.81 / 0.1}),
+            ("max_accel", {"max_accel": mu * 9.81}),
+        )
+        for label, act in settings:
             for name, s in scenarios(a.duration, act):
                 rm = {}
                 for c in CONTROLLERS:
