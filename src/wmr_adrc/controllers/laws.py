@@ -18,7 +18,7 @@ import numpy as np
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
 from wmr_adrc.jit import layout, njit
 from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
-from wmr_adrc.robot.kinematics import body_to_wheels
+from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
 
 #: Controller kinds (the ``controllers`` list of a scenario) and their codes ``cp[CP.kind]``.
 KIND = layout("KIND", "fbtc fsmc fbadrc")
@@ -43,6 +43,8 @@ CP = layout(
     max_accel     # traction: body acceleration u1^2 + (v w)^2 <= max_accel^2 [m/s^2]
     r b           # wheel radius, half track [m]
     eso_req       # 1: feed the ESO B_r u_requested (no anti-windup; for comparison only)
+    slip_threshold  # slip detection: contact sliding speed [m/s] beyond which OUT.slip = 1; inf = off
+    hold_tau      # 1: while slipping the ESO keeps its disturbance estimate (no correction on it)
 """,
 )
 CP_SIZE = len(CP)
@@ -58,6 +60,8 @@ OUT = layout(
     zy_pos zy_vel tau_hat_y         # and of y
     saturated                       # 1.0 when the actuator stage changed the request
     u1_req u2_req                   # (u1, u2) requested by the law
+    slip slip_speed                 # 1.0 when slipping (see slip_speed), and the sliding speed [m/s]
+    mx my mc ms have_pose           # this sample's measured position, cos and sin of its heading (1 = set)
 """,
 )
 OUT_SIZE = len(OUT)
@@ -249,6 +253,52 @@ def actuator_stage(
 
 
 @njit(cache=True, inline="always")
+def slip_speed(
+    cp: np.ndarray, out: np.ndarray, mx: float, my: float, c: float, s: float, wr: float, wl: float
+) -> float:
+    """Sliding speed [m/s] over the last sample: the body's measured motion against its wheels' motion.
+
+    The body's motion is the measured pose's change since the previous sample (stored in
+    ``out``: ``mx, my, mc, ms``): forward and lateral speed in the frame of the mean
+    heading (the bisector of the two headings, so theta and theta + 2 pi are the same)
+    and yaw rate ``dtheta / T``. The wheels' motion is the mean wheel speeds over the
+    sample ``wr, wl`` [rad/s] (encoders) by (2)-(3) or, where those are NaN, the command
+    sent over it (v ramping from ``out[OUT.v]`` to ``out[OUT.v_next]``, w = ``out[OUT.u2]``).
+    With ``v_t``, ``v_s``, ``w_s`` the forward, lateral and yaw differences (the slip
+    velocities of (25)), the result is the largest sliding speed of a wheel's contact
+    point, ``hypot(|v_t| + b |w_s|, v_s)``. 0.0 when there is no previous pose.
+    """
+    if out[OUT.have_pose] == 0.0:
+        return 0.0
+    T = cp[CP.T]
+    r = cp[CP.r]
+    b = cp[CP.b]
+    if np.isfinite(wr) and np.isfinite(wl):
+        vw, ww = wheels_to_body(wr, wl, r, b)  # (2)-(3)
+    else:
+        vw = 0.5 * (out[OUT.v] + out[OUT.v_next])  # (13): v ramps over the sample
+        ww = out[OUT.u2]
+    c0 = out[OUT.mc]
+    s0 = out[OUT.ms]
+    dth = np.arctan2(c0 * s - s0 * c, c0 * c + s0 * s)  # heading change, wrapped to (-pi, pi]
+    cm = c0 + c
+    sm = s0 + s
+    h = np.hypot(cm, sm)
+    if h > 0.0:
+        cm /= h
+        sm /= h
+    else:  # a half turn in one sample
+        cm = c
+        sm = s
+    dx = mx - out[OUT.mx]
+    dy = my - out[OUT.my]
+    v_t = (dx * cm + dy * sm) / T - vw  # forward slip v_t of (25)
+    v_s = (dy * cm - dx * sm) / T  # lateral slip v_s, the residual (4)
+    w_s = dth / T - ww  # yaw slip w_s
+    return np.hypot(abs(v_t) + b * abs(w_s), v_s)
+
+
+@njit(cache=True, inline="always")
 def controller_step(
     cp: np.ndarray,
     cs: np.ndarray,
@@ -262,12 +312,14 @@ def controller_step(
     zh: np.ndarray,
     work: np.ndarray,
     out: np.ndarray,
+    wr: float,
+    wl: float,
 ) -> None:
     """One controller sample: measurement -> (u1, u2), state update. Returns nothing.
 
     :func:`controller_step_cs` with the measured heading's cos and sin computed here.
     """
-    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, v_prev, w_prev, obs, zh, work, out)
+    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, v_prev, w_prev, obs, zh, work, out, wr, wl)
 
 
 @njit(cache=True, inline="always")
@@ -285,6 +337,8 @@ def controller_step_cs(
     zh: np.ndarray,
     work: np.ndarray,
     out: np.ndarray,
+    wr: float,
+    wl: float,
 ) -> None:
     """One controller sample from the measured position and ``c, s`` = cos, sin of the measured heading.
 
@@ -306,26 +360,45 @@ def controller_step_cs(
                             over this sample, ``v`` at the next sample, and the ESO
                             estimates (position, velocity, tau) per axis (for FBTC and
                             FSMC the ESO runs as a monitor, outside the loop), the
-                            saturation flag and the requested (u1, u2).
+                            saturation flag and the requested (u1, u2), the slip flag
+                            and sliding speed, and this sample's measured pose (read by
+                            the next sample's slip check: ``out`` persists between samples).
+    wr, wl : float          measured wheel speeds [rad/s], the mean over the last sample
+                            (encoder counts / T); NaN = no encoder reading (the command's
+                            own speeds are used instead). With them FBTC and FSMC take
+                            their nominal velocity from odometry ``v = r (wr + wl)/2``.
+
+    Slip (``cp[CP.slip_threshold]`` finite): :func:`slip_speed` beyond the threshold sets
+    ``out[OUT.slip]``; with ``cp[CP.hold_tau]`` the ESO then keeps its disturbance
+    estimate over this sample (the law uses the last sample's tau_hat, and the update
+    leaves the disturbance states as they were) instead of reading the slide as a
+    disturbance to cancel.
 
     The command (u1, u2) passes the one :func:`actuator_stage`; the dynamic-extension
     integrator and the ESO see the limited command (anti-windup), unless
     ``cp[CP.eso_req]`` asks to feed the ESO the requested one (comparison only).
     """
     if obs[0].shape[1] == 3:  # the paper's ESO: a literal order, so its loops unroll
-        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, 3)
+        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, 3)
     else:
-        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, obs[0].shape[1])
+        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, obs[0].shape[1])
 
 
 @njit(cache=True, inline="always")
-def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, n):
+def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, n):
     """The body of :func:`controller_step_cs` for an observer of n states."""
     kind = int(cp[CP.kind])
     lam1 = cp[CP.lam1]
     lam2 = cp[CP.lam2]
     v = cs[CS.v]
     obs_P, obs_q, obs_Phi, obs_gnu, obs_gy, obs_tau = obs
+    slip = 0.0
+    s_sp = 0.0
+    if cp[CP.slip_threshold] < np.inf:  # off by default: the hot path pays one comparison
+        s_sp = slip_speed(cp, out, mx, my, c, s, wr, wl)
+        if s_sp > cp[CP.slip_threshold]:
+            slip = 1.0
+    hold = slip != 0.0 and cp[CP.hold_tau] != 0.0
     # The ESO (37)-(38) runs for every controller: FBADRC feeds back its estimates, for
     # FBTC and FSMC it is a passive monitor of the lumped disturbance. Running it
     # unconditionally also keeps this compiled hot path free of array-handling branches.
@@ -334,6 +407,9 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     px, vx, tx = zh[0], zh[1], _dot(obs_tau, 0, zh, n)
     observer_estimate_n(obs_P, obs_q, 1, cs, z0 + n, my, zh, n)
     py, vy, ty = zh[0], zh[1], _dot(obs_tau, 1, zh, n)
+    if hold:  # slipping: keep the disturbance estimate of the last sample
+        tx = out[OUT.tau_hat_x]
+        ty = out[OUT.tau_hat_y]
     if kind == KIND.fbadrc:
         # FBADRC (45)-(47): only the measured position enters the feedback, through the ESO
         nu1 = fbadrc_virtual(ref[REF.x] - px, ref[REF.xd] - vx, ref[REF.xdd], lam1, lam2, tx)  # (45)
@@ -341,10 +417,12 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     else:
         # FBTC and FSMC have no observer in the loop: nominal-model velocities from the
         # controller's own v and the measured heading (NOTES.md): x' = v cos, y' = v sin
+        # with encoders the nominal speed is odometry's, (2): v = r (omega_r + omega_l) / 2
+        vn = 0.5 * cp[CP.r] * (wr + wl) if (np.isfinite(wr) and np.isfinite(wl)) else v
         ex = ref[REF.x] - mx
         ey = ref[REF.y] - my
-        exd = ref[REF.xd] - v * c
-        eyd = ref[REF.yd] - v * s
+        exd = ref[REF.xd] - vn * c
+        eyd = ref[REF.yd] - vn * s
         if kind == KIND.fbtc:
             nu1 = fbtc_virtual(ex, exd, ref[REF.xdd], lam1, lam2)  # (23)
             nu2 = fbtc_virtual(ey, eyd, ref[REF.ydd], lam1, lam2)
@@ -361,8 +439,19 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     a1, a2 = apply_decoupling_cs(c, s, v, u1, u2)
     if cp[CP.eso_req] != 0.0:
         a1, a2 = apply_decoupling_cs(c, s, v, u1r, u2r)
-    observer_update_n(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work, n)
-    observer_update_n(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work, n)
+    if hold:  # the disturbance states (2..n-1) keep their values: no correction while sliding
+        for ax in range(2):
+            o = z0 + ax * n
+            for i in range(2, n):
+                zh[i] = cs[o + i]
+            observer_update_n(
+                obs_Phi, obs_gnu, obs_gy, ax, cs, o, a1 if ax == 0 else a2, mx if ax == 0 else my, work, n
+            )
+            for i in range(2, n):
+                cs[o + i] = zh[i]
+    else:
+        observer_update_n(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work, n)
+        observer_update_n(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work, n)
     out[OUT.zx_pos] = px
     out[OUT.zx_vel] = vx
     out[OUT.tau_hat_x] = tx
@@ -379,3 +468,10 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     out[OUT.saturated] = 1.0 if (u1 != u1r or u2 != u2r) else 0.0
     out[OUT.u1_req] = u1r
     out[OUT.u2_req] = u2r
+    out[OUT.slip] = slip
+    out[OUT.slip_speed] = s_sp
+    out[OUT.mx] = mx
+    out[OUT.my] = my
+    out[OUT.mc] = c
+    out[OUT.ms] = s
+    out[OUT.have_pose] = 1.0

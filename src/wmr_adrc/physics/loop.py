@@ -32,9 +32,12 @@ last step), the slip velocities of (25) measured from contact physics
 ``slip_forward = v_meas - r (omega_r + omega_l)/2``, ``slip_lateral = x' sin th - y' cos th``
 (the residual (4)), ``slip_yaw = w_meas - r (omega_r - omega_l)/(2b)``, each wheel's slip
 ratio ``(r omega - v_ground) / max(|r omega|, |v_ground|, SLIP_SPEED_FLOOR)``, and the floor's
-displacement ``floor_x, floor_y``. ``tau_x, tau_y``: the measured mean flat acceleration
-over the sample minus the applied nu (the true lumped disturbance of (33) as the physics
-realises it; the last sample repeats the one before).
+displacement ``floor_x, floor_y``, the controller's slip flag and sliding speed
+``slipping``, ``slip_speed`` (:func:`~wmr_adrc.controllers.laws.slip_speed`; with
+``[sensor] encoders`` it is given the wheel speeds from the hinge angles). ``tau_x,
+tau_y``: the measured mean flat acceleration over the sample minus the applied nu (the
+true lumped disturbance of (33) as the physics realises it; the last sample repeats the
+one before).
 """
 
 from __future__ import annotations
@@ -90,6 +93,8 @@ COLUMNS = (
     "slip_ratio_l",
     "floor_x",
     "floor_y",
+    "slipping",
+    "slip_speed",
 )
 (
     C_T,
@@ -134,6 +139,8 @@ COLUMNS = (
     C_SR_L,
     C_FLOOR_X,
     C_FLOOR_Y,
+    C_SLIPPING,
+    C_SLIP_SPEED,
 ) = range(len(COLUMNS))
 N_COLUMNS = len(COLUMNS)
 
@@ -158,7 +165,8 @@ PP_BODY = 11  # chassis body id (xfrc_applied row)
 PP_QW_R = 12  # qpos address of the right wheel hinge (left: + 1)
 PP_VW_R = 13  # qvel address of the right wheel hinge (left: + 1)
 PP_T = 14  # sample time [s]
-PP_SIZE = 15
+PP_ENC = 15  # 1: the controller gets the wheel speeds (encoders: hinge angle change / T)
+PP_SIZE = 16
 
 LOOP_PI, LOOP_SERVO = 0, 1
 MODE_FLOOR, MODE_FORCE = 0, 1
@@ -348,9 +356,21 @@ def closed_loop(
     th = th0
     fx_prev = 0.0
     fy_prev = 0.0
+    encoders = pp[PP_ENC] != 0.0
+    iq = int(pp[PP_QW_R])
+    qr_prev = qpos[iq]
+    ql_prev = qpos[iq + 1]
     for k in range(N):
         t = k * T
         x, y, th = read_pose(qpos, floor, th)
+        # encoders: each wheel's mean speed over the last sample, from its hinge angle
+        enc_r = np.nan
+        enc_l = np.nan
+        if encoders and k > 0:
+            enc_r = (qpos[iq] - qr_prev) / T
+            enc_l = (qpos[iq + 1] - ql_prev) / T
+        qr_prev = qpos[iq]
+        ql_prev = qpos[iq + 1]
         # flat velocity over the ground: floor-frame velocity + floor velocity
         fx = qvel[0] + (delta[k * n_sub, 0] if floor_mode else 0.0)
         fy = qvel[1] + (delta[k * n_sub, 1] if floor_mode else 0.0)
@@ -391,6 +411,8 @@ def closed_loop(
             zh,
             work,
             out,
+            enc_r,
+            enc_l,
         )
         u1 = out[OUT.u1]
         u2 = out[OUT.u2]
@@ -428,6 +450,8 @@ def closed_loop(
         row[C_YM] = my
         row[C_THM] = mth
         row[C_SAT] = out[OUT.saturated]
+        row[C_SLIPPING] = out[OUT.slip]
+        row[C_SLIP_SPEED] = out[OUT.slip_speed]
         measure(qvel, th, pp, row)
         row[C_FLOOR_X] = floor[0]
         row[C_FLOOR_Y] = floor[1]

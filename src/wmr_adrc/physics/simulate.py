@@ -92,6 +92,7 @@ def simulate_physics(
     out[OUT.v] = ic.v  # v0, and w0 = 0 applied before the first sample (the robot starts straight)
     pi, floor = np.zeros(2), np.zeros(2)
     pp = pm.pp.copy()
+    pp[L.PP_ENC] = 1.0 if scenario.sensor.encoders else 0.0
     arrays = pm.loop_arrays()
     args = (*arrays, pp, ic.theta, cp, cs, ref, delta, noise, *obs.as_tuple(), zh, work, out, pi, floor, rec, st)
     pp[L.PP_NSAMPLES] = 0

@@ -22,6 +22,8 @@ class Command(NamedTuple):
     stopping : bool    the hold timed out: this command ramps to a stop
     gated : bool       the innovation gate rejected the measured position
     reinitialised : bool  the ESO was re-initialised from this measurement (gap, timeout)
+    slipping : bool    the slip detection (``actuator.slip_threshold``) flagged this sample:
+                       the measured motion over the last sample differs from the wheels'
     """
 
     t: float
@@ -37,3 +39,4 @@ class Command(NamedTuple):
     stopping: bool = False
     gated: bool = False
     reinitialised: bool = False
+    slipping: bool = False

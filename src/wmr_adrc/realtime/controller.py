@@ -94,7 +94,7 @@ from wmr_adrc.realtime.buffer import (
     ST_TPREV,
 )
 from wmr_adrc.realtime.command import Command
-from wmr_adrc.realtime.inputs import NOT_RESET, as_pose, as_real, check_option, input_error
+from wmr_adrc.realtime.inputs import NOT_RESET, as_pose, as_real, as_wheel_speeds, check_option, input_error
 from wmr_adrc.realtime.sample import (
     FLAG_GATED,
     FLAG_OFF_RATE,
@@ -304,6 +304,7 @@ class RealtimeController:
 
         V = self._view
         V["cs"][:] = controller_state(InitialCondition(x, y, th, v), self.obs)
+        V["out"][OUT.have_pose] = 0.0  # no slip check across a re-initialisation
         st = V["st"]
         st[ST_TPREV] = -math.inf
         st[ST_THETA] = th
@@ -312,8 +313,14 @@ class RealtimeController:
         st[ST_STOP] = 0.0
         st[ST_GATE_RUN] = 0.0
 
-    def update(self, t: float, measured_pose: Sequence[float]) -> Command:
+    def update(self, t: float, measured_pose: Sequence[float], wheel_speeds: Sequence[float] | None = None) -> Command:
         """One sample: timestamp ``t`` [s] and measured ``(x [m], y [m], theta [rad])`` -> :class:`Command`.
+
+        ``wheel_speeds``: optional encoder reading ``(omega_r, omega_l)`` [rad/s], each
+        wheel's mean speed over the sample that just ended (counts / T); a NaN (or
+        non-finite) entry means no reading this sample. With it FBTC and FSMC take their
+        nominal velocity from odometry ``r (omega_r + omega_l) / 2`` and the slip
+        detection compares the measured motion with the wheels' (see docs/realtime.md).
 
         Raises a :class:`~wmr_adrc.errors.MeasurementError` subclass on bad input under
         the ``"raise"`` policy (state unchanged); returns the held command with
@@ -323,11 +330,12 @@ class RealtimeController:
         try:
             mx, my, mth = as_pose(measured_pose)
             tf = as_real(t)
+            wr, wl = as_wheel_speeds(wheel_speeds)
         except (TypeError, ValueError, OverflowError) as exc:
             return self._bad_format(t, exc)
-        r = rt_update(self._buf, self._table, tf, mx, my, mth)
+        r = rt_update(self._buf, self._table, tf, mx, my, mth, wr, wl)
         if r[0] != 0.0:
-            return self._bad(r, tf, mx, my, mth)
+            return self._bad(r, tf, mx, my, mth, wr, wl)
         f = int(r[9])
         return Command(
             tf,
@@ -342,18 +350,22 @@ class RealtimeController:
             f & FLAG_OFF_RATE != 0,
             False,
             f & FLAG_GATED != 0,
+            False,
+            r[10] != 0.0,
         )
 
-    def _bad(self, r, t, mx=math.nan, my=math.nan, mth=math.nan) -> Command:
+    def _bad(self, r, t, mx=math.nan, my=math.nan, mth=math.nan, wr=math.nan, wl=math.nan) -> Command:
         code = int(r[0])
         if code == RC_NOT_READY:
             raise NotResetError(NOT_RESET)
         if code == RC_REINIT:  # a real gap, a timed-out hold or a relocalisation: start again from this pose
             self._init_state(mx, my, mth, float(self._view["cs"][0]))
-            r = rt_update(self._buf, self._table, t, mx, my, mth)
+            r = rt_update(self._buf, self._table, t, mx, my, mth, wr, wl)
             if r[0] != 0.0:
                 return self._bad(r, t)
-            return Command(t, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False, False, False, False, True)
+            return Command(
+                t, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False, False, False, False, True, r[10] != 0.0
+            )
         if r[1] == 0.0:
             raise input_error(code, t)
         self.degraded = True
@@ -371,7 +383,7 @@ class RealtimeController:
             tf = as_real(t)
         except (TypeError, ValueError, OverflowError):
             tf = math.nan  # a hold that does not advance time
-        r = rt_update(self._buf, self._table, tf, math.nan, math.nan, math.nan)
+        r = rt_update(self._buf, self._table, tf, math.nan, math.nan, math.nan, math.nan, math.nan)
         return self._bad(r, tf)
 
     # ------------------------------------------------------------- read-outs

@@ -69,6 +69,23 @@ def as_pose(p: Any) -> tuple[float, float, float]:
     return as_real(x), as_real(y), as_real(th)
 
 
+def as_wheel_speeds(w: Any) -> tuple[float, float]:
+    """``(omega_r, omega_l)`` as floats, NaN for no reading (None, or a non-finite entry); else TypeError/ValueError."""
+    if w is None:
+        return math.nan, math.nan
+    tp = type(w)
+    if tp is not tuple and tp is not list:
+        if tp is np.ndarray:
+            if w.shape != (2,):
+                raise ValueError(f"wheel_speeds: shape {w.shape}")
+        elif not isinstance(w, Sequence) or isinstance(w, _NOT_POSES):
+            raise TypeError(f"wheel_speeds: not a sequence (omega_r, omega_l): {type(w).__name__}")
+    if len(w) != 2:
+        raise ValueError(f"wheel_speeds: {len(w)} values, not (omega_r, omega_l)")
+    wr, wl = as_real(w[0]), as_real(w[1])
+    return (wr if math.isfinite(wr) else math.nan), (wl if math.isfinite(wl) else math.nan)
+
+
 def check_option(name: str, value: float | None, *, allow_none: bool = False, allow_zero: bool = False) -> float:
     if value is None and allow_none:
         return math.inf

@@ -108,14 +108,29 @@ def _result(code, held, cp, out, flags):
     # (2)-(3) wheel speeds, clamped so that rounding in (v +- b w) / r never crosses W by an ulp
     om_r = min(max((v + b * w) / r, -W), W)
     om_l = min(max((v - b * w) / r, -W), W)
-    return (float(code), held, v, w, om_r, om_l, out[OUT.u1], out[OUT.v_next], out[OUT.saturated], float(flags))
+    return (
+        float(code),
+        held,
+        v,
+        w,
+        om_r,
+        om_l,
+        out[OUT.u1],
+        out[OUT.v_next],
+        out[OUT.saturated],
+        float(flags),
+        out[OUT.slip],
+    )
 
 
 @njit(cache=True)
-def rt_update(buf: np.ndarray, table: np.ndarray, t: float, mx: float, my: float, mth: float) -> tuple[float, ...]:
-    """One real-time sample on the packed state ``buf``. Returns a tuple of 10 floats.
+def rt_update(
+    buf: np.ndarray, table: np.ndarray, t: float, mx: float, my: float, mth: float, wr: float, wl: float
+) -> tuple[float, ...]:
+    """One real-time sample on the packed state ``buf``. Returns a tuple of 11 floats.
 
-    ``(code, held, v, w, omega_r, omega_l, u1, v_next, saturated, flags)``; code 0 is a
+    ``wr, wl``: measured wheel speeds [rad/s], the mean over the last sample (NaN: none).
+    ``(code, held, v, w, omega_r, omega_l, u1, v_next, saturated, flags, slipping)``; code 0 is a
     normal sample, otherwise the RC_* reason (with ``held = 1`` under the hold policy, or
     the state untouched under the raise policy). ``RC_REINIT`` asks the caller to
     re-initialise the ESO from this pose and call again (nothing was changed).
@@ -189,7 +204,8 @@ def rt_update(buf: np.ndarray, table: np.ndarray, t: float, mx: float, my: float
         for i in range(OUT_SIZE):
             back[ncs + i] = out[i]
         reference_at(table, T, t, ref)
-        controller_step(cp, cs, mx, my, mth, ref, out[OUT.v], out[OUT.u2], (P, q, Phi, gnu, gy, tau), zh, work, out)
+        obs = (P, q, Phi, gnu, gy, tau)
+        controller_step(cp, cs, mx, my, mth, ref, out[OUT.v], out[OUT.u2], obs, zh, work, out, wr, wl)
         ok = np.isfinite(out[OUT.u1]) and np.isfinite(out[OUT.u2]) and np.isfinite(out[OUT.v])
         for i in range(ncs):
             ok = ok and np.isfinite(cs[i])
@@ -254,6 +270,8 @@ def rt_update(buf: np.ndarray, table: np.ndarray, t: float, mx: float, my: float
     out[OUT.u1] = u1
     out[OUT.u2] = w
     out[OUT.saturated] = 0.0
+    out[OUT.slip] = 0.0
+    out[OUT.have_pose] = 0.0  # the next slip check must not span the held samples
     return _result(code, 1.0, cp, out, flags)
 
 

@@ -72,6 +72,8 @@ class ControllerSettings:
     def __post_init__(self):
         check_reference(self.reference)
         check_observer(self.observer, self.gains.observer_bandwidth, self.sample_time)
+        if self.observer.hold_on_slip and self.actuator.slip_threshold is None:
+            raise ConfigError("observer.hold_on_slip: needs actuator.slip_threshold (the slip detection it acts on)")
 
     @property
     def period(self) -> float:

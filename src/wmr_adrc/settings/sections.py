@@ -94,6 +94,9 @@ class Observer:
     half_gain : Herbst's half-gain tuning for noisy sensors (default false; leso only):
         the observer poles of the bandwidth tuning are replaced by those of half its
         gains, see :func:`wmr_adrc.observers.eso.half_gain_poles`.
+    hold_on_slip : while the slip detection (``actuator.slip_threshold``) flags a slide,
+        keep the disturbance estimate (skip its correction) instead of reading the slide
+        as a disturbance to cancel (default false).
 
     Whether the design exists for a bandwidth and sample time is checked where both
     are known (:class:`~wmr_adrc.settings.ControllerSettings`).
@@ -104,6 +107,7 @@ class Observer:
     degree: Count | None = None
     frequency: Annotated[Numbers, BeforeValidator(_one_or_many)] = ()
     half_gain: bool = False
+    hold_on_slip: bool = False
 
     def __post_init__(self):
         if self.degree is None:  # the kind's own default
@@ -122,6 +126,10 @@ class Actuator:
     max_w : |w| bound [rad/s].
     max_accel : traction limit [m/s^2] (the friction circle mu g): the body acceleration
         demand, tangential v' and normal v w together, ``v'^2 + (v w)^2 <= max_accel^2``.
+    slip_threshold : slip detection [m/s]: a sample is flagged slipping when the largest
+        sliding speed of a wheel contact, the measured body motion (pose change over the
+        sample) against the wheels' (encoders, else the command), exceeds it. See
+        :func:`wmr_adrc.controllers.laws.slip_speed`. Absent: no detection.
     anti_windup : true (default): the ESO and the speed integrator see the limited
         command. false feeds the ESO the requested, unlimited command (for comparison).
     """
@@ -131,6 +139,7 @@ class Actuator:
     max_v: Positive | None = None
     max_w: Positive | None = None
     max_accel: Positive | None = None
+    slip_threshold: Positive | None = None
     anti_windup: bool = True
 
     @property
@@ -150,6 +159,9 @@ class Sensor:
     measurement_period : period [s] of new measurements, a whole multiple of
         sample_time (default: sample_time); the last one is held in between.
     seed : seed of numpy's Generator for the noise (the run is reproducible from it).
+    encoders : the simulated plants pass measured wheel speeds to the controller (the
+        mean over each sample, as encoder counts / T give them): FBTC and FSMC then take
+        their nominal velocity from odometry, and slip detection compares with them.
     """
 
     noise_xy: NonNegative = 0.0
@@ -157,6 +169,7 @@ class Sensor:
     delay_samples: Count = 0
     measurement_period: Positive | None = None
     seed: Count = 0
+    encoders: bool = False
 
     @property
     def noise_theta(self) -> float:

@@ -52,6 +52,7 @@ SP = layout(
     r b             # wheel radius, half track [m]
     mu_t mu_s mu_w  # slip (25)
     x0 y0 theta0 v0 # true start
+    encoders        # 1: the controller gets the wheel speeds (mean over each sample)
 """,
 )
 #: Integer simulation parameters ``si`` (int64[len(SI)]).
@@ -79,6 +80,7 @@ REC = layout(
     zx_pos zx_vel tau_hat_x zy_pos zy_vel tau_hat_y
     tau_x tau_y
     x_meas y_meas theta_meas saturated
+    slipping slip_speed
 """,
 )
 REC_COLUMNS = REC._fields
@@ -196,6 +198,7 @@ def closed_loop(
     mu_t = sp[SP.mu_t]
     mu_s = sp[SP.mu_s]
     mu_w = sp[SP.mu_w]
+    encoders = sp[SP.encoders] != 0.0
     after = si[SI.after]
     T = cp[CP.T]
     record = rec.shape[0] >= N
@@ -253,7 +256,13 @@ def closed_loop(
             c_m = np.cos(mth)
             s_m = np.sin(mth)
         rk = ref[k]
-        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, v_cmd, w_prev, obs, zh, work, out)
+        # encoders: the wheels turn exactly at the command in this model (slip (25) moves the
+        # body, not the wheels); their mean speeds over the last sample, v ramping by (13)
+        enc_r = np.nan
+        enc_l = np.nan
+        if encoders and k > 0:
+            enc_r, enc_l = body_to_wheels(0.5 * (out[OUT.v] + out[OUT.v_next]), out[OUT.u2], r, b)  # (2)-(3)
+        controller_step_cs(cp, cs, mx, my, c_m, s_m, rk, v_cmd, w_prev, obs, zh, work, out, enc_r, enc_l)
         u1 = out[OUT.u1]
         u2 = out[OUT.u2]
         if not (np.isfinite(u1) and np.isfinite(u2)):
@@ -327,6 +336,8 @@ def closed_loop(
             row[REC.y_meas] = my
             row[REC.theta_meas] = mth
             row[REC.saturated] = out[OUT.saturated]
+            row[REC.slipping] = out[OUT.slip]
+            row[REC.slip_speed] = out[OUT.slip_speed]
         if k == N - 1:
             break
         # ---- plant over the sample, inputs held

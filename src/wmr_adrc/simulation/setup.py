@@ -99,6 +99,8 @@ def controller_params(scenario: Scenario, controller: str) -> np.ndarray:
     cp[CP.max_v] = unlimited(a.max_v)
     cp[CP.max_w] = unlimited(a.max_w)
     cp[CP.max_accel] = unlimited(a.max_accel)
+    cp[CP.slip_threshold] = unlimited(a.slip_threshold)
+    cp[CP.hold_tau] = 1.0 if scenario.observer.hold_on_slip else 0.0
     cp[CP.r] = scenario.robot.wheel_radius
     cp[CP.b] = scenario.robot.half_track
     cp[CP.eso_req] = 0.0 if a.anti_windup else 1.0
@@ -182,6 +184,7 @@ def sim_params(scenario: Scenario, ic: InitialCondition) -> tuple[np.ndarray, np
     sp[SP.y0] = ic.y
     sp[SP.theta0] = ic.theta
     sp[SP.v0] = ic.v
+    sp[SP.encoders] = 1.0 if scenario.sensor.encoders else 0.0
     si = np.zeros(len(SI), dtype=np.int64)
     si[SI.n_sub] = scenario.substeps
     si[SI.n_samples] = scenario.n_samples
