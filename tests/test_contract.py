@@ -22,7 +22,7 @@ OBSERVERS = [
 LIMITS = [
     {},
     {"max_wheel_speed": 12.0, "max_wheel_accel": 60.0, "max_v": 1.0, "max_w": 4.0},
-    {"max_wheel_speed": 12.0, "max_accel": 0.5},
+    {"max_wheel_speed": 12.0, "max_accel": 0.5, "slip_threshold": 0.3},
 ]
 
 

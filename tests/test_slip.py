@@ -186,3 +186,26 @@ def test_realtime_refuses_malformed_wheel_speeds():
     for bad in ((1.0,), "ab", (1.0, "x"), np.zeros(3)):
         with pytest.raises(Exception, match="wheel_speeds|real number"):
             ctl.update(0.0, (ic.x, ic.y, ic.theta), bad)
+
+
+def test_physics_plant_records_slip_and_uses_the_hinge_encoders():
+    from _physics_scenarios import circle
+    from wmr_adrc.physics import simulate_physics
+    from wmr_adrc.settings.physics import Physics
+
+    # friction 1, calm: rolling, nothing flagged; odometry from the hinge angles is the mean
+    # of the wheel speeds over the sample (trapezoid of the sampled omega_meas, to 1 %)
+    s = circle(duration=2.0, actuator={"slip_threshold": 0.05}, sensor={"encoders": True})
+    base = simulate_physics(circle(duration=2.0), "fbtc", Physics())
+    r = simulate_physics(s, "fbtc", Physics())
+    se = r.series
+    assert r.metrics["status"] == "ok" and not se["slipping"].any()
+    assert 0.0 < np.max(se["slip_speed"]) < 0.05
+    assert r.metrics["rmse_after"] == pytest.approx(base.metrics["rmse_after"], rel=0.2, abs=5e-4)
+    assert not np.array_equal(se["w"], base.series["w"])  # odometry was used
+    # friction 0.1 and a strong wind on the chassis: the body slides, and it is flagged
+    wind = {"offset": 1.5, "amplitude": 2.5, "frequency": 4.0}  # (60)
+    s2 = circle(duration=4.0, disturbance={"x": wind, "y": wind}, actuator={"slip_threshold": 0.02})
+    r2 = simulate_physics(s2, "fbadrc", Physics(friction=0.1, disturbance="force", drag=1.0))
+    assert r2.series["slipping"].mean() > 0.3 and np.max(r2.series["slip_speed"]) > 0.5
+    np.testing.assert_array_equal(r2.series["slipping"], (r2.series["slip_speed"] > 0.02).astype(float))

@@ -14,7 +14,8 @@ the loop the simulator runs and checks what a robot relies on:
 - **bumpless reset**: after ``reset(pose, v0, w0)`` the first command moves at v0, and
   a second ``reset`` makes the controller repeat its first run exactly;
 - **reproduces simulate()**: fed the poses :func:`~wmr_adrc.simulation.simulate`
-  recorded (a perfect sensor), it issues the commands the simulator applied.
+  recorded (a perfect sensor), it issues the commands the simulator applied and flags
+  the same samples as slipping (``actuator.slip_threshold``).
 
 A violation raises :class:`ContractError` naming the check and the sample.
 """
@@ -84,6 +85,8 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
             _fail(
                 "reproduces simulate()", k, f"(v, w) = ({c.v!r}, {c.w!r}), simulate ({rec['v'][k]!r}, {rec['w'][k]!r})"
             )
+        if c.slipping != bool(rec["slipping"][k] != 0.0):
+            _fail("reproduces simulate()", k, f"slipping {c.slipping}, simulate {rec['slipping'][k]!r}")
         prev = c
     if first and first[0].v != ic.v:
         _fail("bumpless reset", 0, f"first v {first[0].v!r}, reset with v0 = {ic.v!r}")
