@@ -35,13 +35,25 @@ def test_contract(controller, kind, form, limits):
     check_controller(s, controller, samples=300)
 
 
+@pytest.mark.parametrize("controller", ["fbtc", "fsmc", "fbadrc"])
+def test_contract_with_encoders_and_hold_on_slip(controller):
+    s = paper(
+        duration=1.0,
+        metrics={"after": 0.5},
+        sensor={"encoders": True},
+        actuator={"max_wheel_speed": 12.0, "slip_threshold": 0.3},
+        observer={"hold_on_slip": True},
+    )
+    check_controller(s, controller, samples=300)
+
+
 def test_checker_catches_a_broken_controller(monkeypatch):
     # the checker must be able to fail: a controller whose command drifts from the law is caught
     s = paper(duration=1.0, metrics={"after": 0.5})
     real = RealtimeController.update
 
-    def drifting(self, t, pose):
-        c = real(self, t, pose)
+    def drifting(self, t, pose, wheel_speeds=None):
+        c = real(self, t, pose, wheel_speeds)
         return c._replace(w=c.w * (1 + 1e-9)) if t > 0.1 else c
 
     monkeypatch.setattr(RealtimeController, "update", drifting)
@@ -54,8 +66,8 @@ def test_checker_catches_a_command_past_the_traction_limit(monkeypatch):
     s = paper(duration=1.0, metrics={"after": 0.5}, actuator={"max_accel": 0.5})
     real = RealtimeController.update
 
-    def slippery(self, t, pose):
-        c = real(self, t, pose)
+    def slippery(self, t, pose, wheel_speeds=None):
+        c = real(self, t, pose, wheel_speeds)
         return c._replace(accel=0.6) if t > 0.1 else c
 
     monkeypatch.setattr(RealtimeController, "update", slippery)

@@ -121,3 +121,19 @@ def test_max_accel_round_trips():
     assert s.to_dict()["actuator"]["max_accel"] == 0.981
     assert paper(**s.to_dict()) == s
     assert controller_params(s, "fbadrc")[CP.max_accel] == 0.981
+
+
+def test_physics_plant_commands_stay_inside_the_friction_circle():
+    """The MuJoCo loop calls the same stage: at friction 0.1 with the wind (60) on the chassis
+    every command's body acceleration is within max_accel = mu g, and the limit is active."""
+    from _physics_scenarios import circle
+    from wmr_adrc.physics import simulate_physics
+    from wmr_adrc.settings.physics import Physics
+
+    At = 0.1 * 9.81
+    wind = {"offset": 1.5, "amplitude": 2.5, "frequency": 4.0}
+    s = circle(duration=4.0, disturbance={"x": wind, "y": wind}, actuator={"max_accel": At})
+    r = simulate_physics(s, "fbadrc", Physics(friction=0.1, disturbance="force", drag=1.0))
+    se = r.series
+    assert r.metrics["status"] == "ok" and se["saturated"].mean() > 0.01
+    assert np.all(np.hypot(se["u1"], se["v"] * se["w"]) <= At)

@@ -28,6 +28,7 @@ import numpy as np
 
 from wmr_adrc.errors import WmrAdrcError
 from wmr_adrc.realtime.controller import RealtimeController
+from wmr_adrc.robot.kinematics import body_to_wheels
 from wmr_adrc.settings import Scenario
 from wmr_adrc.simulation.setup import initial_condition
 from wmr_adrc.simulation.simulator import simulate
@@ -45,7 +46,8 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
     """Check the contract of ``controller`` on ``scenario`` (see the module docstring) over ``samples`` samples.
 
     ``scenario`` must have a perfect sensor (the comparison with ``simulate`` feeds the
-    true poses). ``rtol`` bounds the relative difference of v, w from the simulator's
+    true poses; with ``sensor.encoders`` also the wheel speeds the kinematic plant's
+    encoders read). ``rtol`` bounds the relative difference of v, w from the simulator's
     record (the two run the one compiled law; they differ only by rounding).
     """
     rec = simulate(scenario, controller).signals
@@ -59,9 +61,15 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
     max_w = math.inf if a.max_w is None else a.max_w
     At = math.inf if a.max_accel is None else a.max_accel
 
+    enc = [None] * n
+    if scenario.sensor.encoders:  # the kinematic plant's encoders: the command's mean wheel speeds over the last sample
+        r, b = scenario.robot.wheel_radius, scenario.robot.half_track
+        wr, wl = body_to_wheels(rec["v"] + 0.5 * T * rec["u1"], rec["w"], r, b)  # (2)-(3), v ramping by (13)
+        enc = [None] + [(float(wr[k - 1]), float(wl[k - 1])) for k in range(1, n)]
+
     def run(ctl):
         ctl.reset((ic.x, ic.y, ic.theta), ic.v)
-        return [ctl.update(rec["t"][k], (rec["x"][k], rec["y"][k], rec["theta"][k])) for k in range(n)]
+        return [ctl.update(rec["t"][k], (rec["x"][k], rec["y"][k], rec["theta"][k]), enc[k]) for k in range(n)]
 
     ctl = RealtimeController(scenario, controller)
     first = run(ctl)
