@@ -61,7 +61,7 @@ def check_controller(scenario: Scenario, controller: str, *, samples: int = 400,
     max_w = math.inf if a.max_w is None else a.max_w
     At = math.inf if a.max_accel is None else a.max_accel
 
-    enc = [None] * n
+    enc: list[tuple[float, float] | None] = [None] * n
     if scenario.sensor.encoders:  # the kinematic plant's encoders: the command's mean wheel speeds over the last sample
         r, b = scenario.robot.wheel_radius, scenario.robot.half_track
         wr, wl = body_to_wheels(rec["v"] + 0.5 * T * rec["u1"], rec["w"], r, b)  # (2)-(3), v ramping by (13)
