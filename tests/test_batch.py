@@ -385,6 +385,7 @@ def test_paired_comparison_counts_by_hand():
     x, y = paired_comparison(t, "fbadrc", "fbtc", by=("g",), lost=0.5)
     assert (x["g"], x["cells"], x["a_le_b"], x["a_lost"], x["b_lost"], x["a_lost_b_held"]) == ("x", 4, 1, 2, 1, 2)
     assert x["fbadrc_median"] == pytest.approx(0.4) and x["fbtc_median"] == pytest.approx(0.2)
+    assert (x["b_held"], x["a_le_b_held"]) == (3, 1)
     assert (y["cells"], y["a_le_b"], y["a_lost"], y["b_lost"], y["a_lost_b_held"]) == (2, 1, 2, 1, 1)
     (whole,) = paired_comparison(t, "fbadrc", "fbtc")
     assert whole["cells"] == 6 and whole["a_lost_b_held"] == 3

@@ -153,3 +153,28 @@ def test_physics_work_is_bounded_before_anything_runs():
     with pytest.raises(ConfigError, match=r"MuJoCo steps x 130\) = .* exceeds max_steps") as e:
         study_from_table(_study(grid), max_steps=steps * PHYSICS_STEP_COST - 1)
     assert "\n" not in str(e.value)
+
+
+def test_the_built_in_physics_robustness_study():
+    """360 runs on the MuJoCo plant; the paper's settings drop every actuator limit, the traction
+    ones keep max_accel = 0.7 mu g, traction-hold adds slip detection and the hold."""
+    from wmr_adrc.batch import load_study
+    from wmr_adrc.batch.variants import VariantBuilder
+
+    st = load_study("physics-robustness")
+    assert st.n_runs == 5 * 4 * 2 * 3 * 3 and st.uses_physics and st.facet == ("path", "settings")
+    b = VariantBuilder(st.base, st.base_dir, st.controllers)
+    names = [p.name for p in st.params]
+    for values in st.variant_values():
+        row = dict(zip(names, values))
+        if row["friction"] != 0.1 or row["drag"] != 1.0:
+            continue
+        s = b.build(st.overrides(values)).scenario
+        assert s.plant.kind == "mujoco" and s.physics.friction == 0.1 and s.physics.drag == 1.0
+        assert s.physics.disturbance == "force" and s.initial.x is None and s.slip.mu_t == 0.0
+        assert s.reference.to_config()["kind"] == {"hermite": "hermite", "circle": "circle"}[row["path"]]
+        if row["settings"] == "paper":
+            assert s.actuator.max_accel is None and s.actuator.slip_threshold is None
+        else:
+            assert s.actuator.max_accel == pytest.approx(0.7 * 9.81 * 0.1)
+            assert s.observer.hold_on_slip is (row["settings"] == "traction-hold")

@@ -63,7 +63,7 @@ from wmr_adrc.settings import scenario_to_dict
 from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS
 from wmr_adrc.validation import integer
 
-BUILTIN_STUDIES = ("paper-robustness",)
+BUILTIN_STUDIES = ("paper-robustness", "physics-robustness")
 
 
 @dataclass(frozen=True)

@@ -55,8 +55,9 @@ def paired_comparison(
 
     Per combination of the ``by`` columns' values (in order of appearance): ``cells``
     (variants that ran both), ``a_le_b`` (both ok and a's ``metric`` <= b's), ``a_lost``
-    / ``b_lost`` (diverged, invalid or ``metric`` > ``lost``: the run lost the path) and
-    ``a_lost_b_held`` (a lost where b held), and the median ``metric`` of each.
+    / ``b_lost`` (diverged, invalid or ``metric`` > ``lost``: the run lost the path),
+    ``a_lost_b_held`` (a lost where b held), ``b_held`` and ``a_le_b_held`` (a <= b among
+    the cells where b held), and the median ``metric`` of each.
     """
     variant = table.column("variant").to_numpy()
     ctrl = np.asarray(table.column("controller").to_pylist(), dtype=object)
@@ -82,6 +83,8 @@ def paired_comparison(
                 "a_lost": int(np.sum(~held_a)),
                 "b_lost": int(np.sum(~held_b)),
                 "a_lost_b_held": int(np.sum(~held_a & held_b)),
+                "b_held": int(np.sum(held_b)),
+                "a_le_b_held": int(np.sum((va <= vb) & held_b)),
                 f"{a}_median": float(np.nanmedian(va)) if np.isfinite(va).any() else math.nan,
                 f"{b}_median": float(np.nanmedian(vb)) if np.isfinite(vb).any() else math.nan,
             }

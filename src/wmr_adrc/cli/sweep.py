@@ -18,7 +18,7 @@ PROBE_SECONDS = 10.0
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="run a parameter study (built-in name or study TOML file)")
-    p.add_argument("study", help="built-in study (paper-robustness) or a study TOML file")
+    p.add_argument("study", help="built-in study (paper-robustness, physics-robustness) or a study TOML file")
     p.add_argument("--out", help="output directory (default out/sweep-NAME)")
     p.add_argument(
         "--engine",

@@ -40,18 +40,20 @@ def _labels(values) -> list[str]:
     return out
 
 
-def _ticks(axis, centres: np.ndarray, binned: bool, extent) -> None:
+def _ticks(axis, centres: np.ndarray, binned: bool, extent, values: np.ndarray | None = None) -> None:
     """Ticks at the cell centres (at most as many as fit: no overlapping labels, no offset text).
 
-    A grid parameter gets its own values as ticks (thinned evenly when there are many);
-    a binned (random) one gets a few round positions inside its range.
+    A grid parameter gets its own ``values`` as tick labels at the cells' positions
+    (thinned evenly when there are many); a binned (random) one gets a few round
+    positions inside its range.
     """
     pos = np.asarray(centres, dtype=float)
     if binned:
         from matplotlib.ticker import MaxNLocator
 
         pos = np.array([t for t in MaxNLocator(5).tick_values(*extent) if extent[0] <= t <= extent[1]])
-    labels = _labels(pos)
+        values = None
+    labels = _labels(pos if values is None else np.asarray(values, dtype=float))
     room = max(2, min(8, 44 // max(len(s) for s in labels)))  # about 44 characters across an axis
     step = int(np.ceil(pos.size / room))
     keep = np.arange(0, pos.size, step)
@@ -80,7 +82,12 @@ def plot_heatmaps(
     """Per controller: median ``metric`` over the (xparam, yparam) cells. Returns the Figure.
 
     ``title``: said first in the figure's title (a facet: ``"path = circle, settings = paper"``).
+    A grid parameter's values get cells of equal width, in order (0.05, 0.1, 0.2, 0.5, 1
+    as five equal columns); a random one is binned on its own scale. The colour scale is
+    logarithmic when the medians span more than a factor of 100; a grid of at most 10 x 10
+    cells shows each median in its cell.
     """
+    from matplotlib.colors import LogNorm, Normalize
     from matplotlib.patches import Rectangle
 
     ctrl = _col(table, "controller").astype(object)
@@ -107,10 +114,15 @@ def plot_heatmaps(
         grids.append((med, rate))
     finite = np.concatenate([g[0][np.isfinite(g[0])] for g in grids] + [np.zeros(0)])
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    norm = LogNorm(vmin, vmax) if vmin > 0 and vmax > 100 * vmin else Normalize(vmin, vmax)
+    bx, by = np.unique(x).size > MAX_LEVELS, np.unique(y).size > MAX_LEVELS
+    xp = xc if bx else np.arange(xc.size, dtype=float)  # a grid: one equal cell per value
+    yp = yc if by else np.arange(yc.size, dtype=float)
+    values_in_cells = not (bx or by) and xc.size <= 10 and yc.size <= 10
     fig, axes = subplots(1, len(names), (4.2 * len(names) + 1.0, 3.8), squeeze=False)
     im = None
     for ax, c, (med, rate) in zip(axes[0], names, grids):
-        ext = _extent(xc), _extent(yc)
+        ext = _extent(xp), _extent(yp)
         ax.add_patch(
             Rectangle(
                 (ext[0][0], ext[1][0]),
@@ -128,26 +140,21 @@ def plot_heatmaps(
             origin="lower",
             aspect="auto",
             extent=(*ext[0], *ext[1]),
-            vmin=vmin,
-            vmax=vmax,
+            norm=norm,
             cmap="viridis",
             interpolation="nearest",
             zorder=1,
         )
         for j in range(yc.size):
             for i in range(xc.size):
+                text = f"{med[j, i]:.2g}" if values_in_cells and np.isfinite(med[j, i]) else ""
                 if np.isfinite(rate[j, i]) and rate[j, i] < 1.0:
-                    ax.text(
-                        xc[i],
-                        yc[j],
-                        f"{100 * rate[j, i]:.0f}%",
-                        ha="center",
-                        va="center",
-                        fontsize=7,
-                        color="w" if np.isfinite(med[j, i]) else "k",
-                    )
-        _ticks(ax.xaxis, xc, np.unique(x).size > MAX_LEVELS, ext[0])
-        _ticks(ax.yaxis, yc, np.unique(y).size > MAX_LEVELS, ext[1])
+                    text += ("\n" if text else "") + f"{100 * rate[j, i]:.0f}%"
+                if text:
+                    light = np.isfinite(med[j, i]) and norm(med[j, i]) < 0.6  # dark cells of viridis
+                    ax.text(xp[i], yp[j], text, ha="center", va="center", fontsize=7, color="w" if light else "k")
+        _ticks(ax.xaxis, xp, bx, ext[0], None if bx else xc)
+        _ticks(ax.yaxis, yp, by, ext[1], None if by else yc)
         ax.set_title(LABELS.get(c, c))
         ax.set_xlabel(xparam)
         ax.set_ylabel(yparam)
