@@ -70,3 +70,31 @@ def test_cli_dask_resume(cluster, tmp_path, capsys):
     assert main(argv) == 0
     assert f"ran {st.n_runs // 2} in" in capsys.readouterr().out
     assert read_results(out).equals(first)
+
+
+def test_dask_engine_runs_the_physics_plant_as_the_local_engine(cluster, tmp_path):
+    """Variants on the MuJoCo plant through the worker processes: the same table as locally
+    (``wall_s``, a wall time, aside), deterministic per seed."""
+    pytest.importorskip("mujoco")
+    floor = {"offset": 0.3, "amplitude": 0.2, "frequency": 2.0}
+    st = study_from_table(
+        {
+            "name": "dask-physics",
+            "scenario": "paper-hermite",
+            "controllers": ["fbtc", "fbadrc"],
+            "chunk_size": 1,
+            "set": {
+                "duration": 1.0,
+                "reference.duration": 10.0,
+                "plant.kind": "mujoco",
+                "slip": {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0},
+                "disturbance": {"x": floor, "y": floor},
+                "metrics": {"after": 0.5},
+            },
+            "param": [{"name": "friction", "key": "physics.friction", "values": [0.2, 1.0]}],
+        }
+    )
+    local = run_study(st, tmp_path / "local", workers=2, figures=False).table
+    dask = run_study(st, tmp_path / "dask", engine="dask", scheduler=cluster.scheduler_address, figures=False).table
+    assert local.drop(["wall_s"]).equals(dask.drop(["wall_s"]))
+    assert set(local.column("status").to_pylist()) == {"ok"} and local.num_rows == 4
