@@ -24,6 +24,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import hashlib
 import json
 import re
@@ -47,12 +48,15 @@ class Equivalent:
     col: int | None
     reason: str
     mutant: str | None = None  # the mutated line, stripped: tells apart mutants at one token (+1 / -1)
+    pattern: bool = False  # operator and line are shell-style patterns (fnmatch), not literal text
 
     def matches(self, module: str, operator: str, line: str, col: int) -> bool:
+        """With ``pattern``, ``operator`` and ``line`` are shell-style patterns (every ``|`` line: ``*|*``)."""
+        same = fnmatch.fnmatchcase if self.pattern else str.__eq__
         return (
             self.module in (module, "*")
-            and self.operator == operator
-            and self.line == line
+            and same(operator, self.operator)
+            and same(line, self.line)
             and (self.col is None or self.col == col)
         )
 
@@ -85,7 +89,8 @@ def load_config(path: Path):
             if not e.get("reason", "").strip():
                 raise SystemExit(f"{eq_path}: an equivalent mutant needs a reason: {e}")
             line = e["line"].strip()
-            eqs.append(Equivalent(e["module"], e["operator"], line, e.get("col"), e["reason"], e.get("mutant")))
+            args = (e["module"], e["operator"], line, e.get("col"), e["reason"], e.get("mutant"))
+            eqs.append(Equivalent(*args, pattern=e.get("pattern", False)))
     return check, cfg.get("module", []), eqs
 
 
