@@ -64,3 +64,10 @@ def test_tau_out_reads_the_third_state(form, n):
     want = np.zeros(n)
     want[2] = 1.0
     assert np.array_equal(obs.tau_out, want)
+
+
+def test_euler_is_refused_beyond_its_stability_bound_not_only_on_it():
+    design_eso(150.0, 0.01, "euler")  # w T = 1.5: stable
+    for w in (200.0, 250.0, 1e4):  # w T = 2 (on the bound), 2.5, 100
+        with pytest.raises(ConfigError, match="unstable for observer_bandwidth"):
+            design_eso(w, 0.01, "euler")

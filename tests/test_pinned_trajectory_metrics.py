@@ -123,6 +123,11 @@ def test_a_non_finite_pose_is_a_divergence_at_its_first_sample():
         ({"inputs": np.zeros((2, 5))}, r"inputs: must have shape \(2, 6\)"),
         ({"commands": np.zeros((1, 6))}, r"commands: must have shape"),
         ({"wheel_speeds": np.zeros((2, 7))}, r"wheel_speeds: must have shape"),
+        ({"wheel_speeds": np.zeros((1, 6))}, r"wheel_speeds: must have shape \(2, 6\)"),
+        ({"pose": np.zeros((2, 6, 1))}, r"pose: must have shape"),
+        ({"tau": np.zeros((1, 6)), "tau_hat": np.zeros((2, 6))}, r"tau: must have shape \(2, 6\)"),
+        ({"tau": np.zeros((2, 6)), "tau_hat": np.zeros((1, 6))}, r"tau_hat: must have shape \(2, 6\)"),
+        ({"t": np.float64(1.0)}, r"t: must be a non-empty 1-D array"),
         ({"t": np.zeros((2, 3))}, r"t: must be a non-empty 1-D array"),
         ({"t": np.zeros(0)}, r"t: must be a non-empty 1-D array"),
     ],
@@ -132,3 +137,19 @@ def test_shapes_are_checked_naming_the_argument(kw, message):
     args = {"t": t, "pose": pose, "reference": ref, **kw}
     with pytest.raises(ValueError, match=message):
         metrics_from_trajectory(args.pop("t"), args.pop("pose"), args.pop("reference"), **args)
+
+
+def test_tau_alone_or_tau_hat_alone_gives_no_disturbance_metric():
+    t, pose, ref = _log()
+    for kw in ({"tau": np.zeros((2, 6))}, {"tau_hat": np.zeros((2, 6))}):
+        assert not set(TAU_KEYS) & set(metrics_from_trajectory(t, pose, ref, **kw))
+        bad = pose.copy()
+        bad[0, 2] = np.nan
+        assert not set(TAU_KEYS) & set(metrics_from_trajectory(t, bad, ref, **kw))
+
+
+def test_the_default_window_starts_at_t_0_for_a_log_that_starts_before():
+    t = np.array([-1.0, -0.5, 0.0, 0.5])
+    ref = np.vstack([np.array([10.0, 10.0, 1.0, 3.0]), np.zeros(4)])
+    m = metrics_from_trajectory(t, np.zeros((2, 4)), ref)
+    assert m["rmse_after"] == pytest.approx(math.sqrt((1 + 9) / 2)) and m["max_error_after"] == 3.0
