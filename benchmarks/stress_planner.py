@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--starts", type=int, default=12, help="random multi-starts per problem")
+    ap.add_argument("--only", type=int, nargs="*", help="run only these problems (indices; the others are drawn, not solved)")
     args = ap.parse_args(argv)
 
     from wmr_adrc.errors import PlanningError
@@ -73,6 +74,10 @@ def main(argv=None) -> int:
     times, solved, ratios, ratios1 = [], 0, [], []
     for i in range(args.n):
         problem = random_problem(rng)
+        if args.only is not None and i not in args.only:
+            for _ in range(args.starts):  # draw what its multi-starts would draw, to keep the stream
+                random_via(rng, problem)
+            continue
         t0 = time.perf_counter()
         try:
             ref = plan(problem)

@@ -24,6 +24,7 @@ __all__ = [
     "class_routes",
     "collides",
     "crossings",
+    "gap_midlines",
     "grid_path",
     "initial_guess",
     "no_path_between",
@@ -96,7 +97,15 @@ class OccupancyGrid:
         lo, hi = cls.bounds(problem, a, b)
         return float(np.max(hi - lo)) / cells
 
-    def __init__(self, problem: PlanningProblem, a, b, extra: float | None = None, cells: int = 90):
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        a,
+        b,
+        extra: float | None = None,
+        cells: int = 90,
+        carve: np.ndarray | None = None,
+    ):
         lo, hi = self.bounds(problem, a, b)
         h = float(np.max(hi - lo)) / cells
         nx, ny = int(np.ceil((hi[0] - lo[0]) / h)) + 1, int(np.ceil((hi[1] - lo[1]) / h)) + 1
@@ -105,6 +114,10 @@ class OccupancyGrid:
         self.h, self.shape, self.problem = h, (nx, ny), problem
         self.extra = 1.5 * h + 0.02 if extra is None else extra
         self.free = ~collides(problem, self.gx, self.gy, self.extra)
+        if carve is not None and len(carve):  # nodes nearest these points are free (a tight gap's midline)
+            ij = np.rint((np.asarray(carve, dtype=float) - lo) / h).astype(int)
+            ij = ij[(ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)]
+            self.free[ij[:, 0], ij[:, 1]] = True
         idx = np.arange(nx * ny).reshape(nx, ny)
         rows, cols, wts = [], [], []
         for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
@@ -210,6 +223,7 @@ class Candidate:
     signature: int = 0
     length: float = float("nan")
     poly: np.ndarray | None = None  # the route (m, 2) it follows
+    tight: bool = False  # the route runs through a gap narrower than the first-guess grid sees
 
 
 def _speeds(problem: PlanningProblem, length: float) -> tuple[float, float]:
@@ -271,21 +285,25 @@ def candidate_guesses(
     found = []
     if routes > 1:  # a thin guard band only: a class through a narrow passage is still found
         h = OccupancyGrid.spacing(problem, p, q)
-        found = class_routes(problem, p, q, rays, OccupancyGrid(problem, p, q, extra=0.25 * h + 0.01))
+        extra = 0.25 * h + 0.01
+        carve = gap_midlines(problem, extra + 1.5 * h, h)
+        found = class_routes(problem, p, q, rays, OccupancyGrid(problem, p, q, extra=extra, carve=carve))
+        if carve is not None:  # routes through a carved gap: pushed to its middle, or dropped
+            found = sorted((r for r in (_through_gap(problem, rays, *r) for r in found) if r is not None), key=lambda r: r[1])
     if not found:
         poly = grid_path(problem, p, q)
         if poly is None:  # a tight passage: no guard band round the inflated obstacles
             poly = grid_path(problem, p, q, OccupancyGrid(problem, p, q, extra=0.0, cells=180))
         found = [] if poly is None else [(0, float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1))), poly)]
     seen = {cand.signature for cand in out}
-    for _sig, length, poly in found:
+    for _sig, length, poly, *pushed in found:
         full = np.vstack([a, poly, b]) if ends_ok else poly
         sig = signature(problem, full, rays)
         if sig in seen:
             continue
         seen.add(sig)
         cr, r0, r1 = route_guess(problem, options, knots, full)
-        out.append(Candidate(cr, r0, r1, "grid", sig, length, full))
+        out.append(Candidate(cr, r0, r1, "grid", sig, length, full, bool(pushed and pushed[0])))
     if not out:
         out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
     return out
@@ -387,6 +405,104 @@ def class_routes(
         )
     out.sort(key=lambda r: r[1])
     return out
+
+
+def _boundary_points(o, n: int = 256) -> np.ndarray:
+    """Points (n, 2) on an obstacle's boundary."""
+    if hasattr(o, "radius"):
+        a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+        return np.stack([o.center[0] + o.radius * np.cos(a), o.center[1] + o.radius * np.sin(a)], axis=1)
+    s = np.linspace(0.0, 4.0, n, endpoint=False)
+    x0, x1, y0, y1 = o.xmin, o.xmax, o.ymin, o.ymax
+    u = s % 1.0
+    side = s.astype(int)
+    x = np.choose(side, [x0 + u * (x1 - x0), np.full(n, x1), x1 - u * (x1 - x0), np.full(n, x0)])
+    y = np.choose(side, [np.full(n, y0), y0 + u * (y1 - y0), np.full(n, y1), y1 - u * (y1 - y0)])
+    return np.stack([x, y], axis=1)
+
+
+def gap_midlines(problem: PlanningProblem, margin: float, h: float) -> np.ndarray | None:
+    """Points on the midlines of the gaps between obstacles that the guarded grid cannot see.
+
+    A gap between two obstacles is open (for the reference point) when they are more
+    than ``2 clearance`` apart; the first-guess grid, which keeps ``clearance + extra``
+    from them at its nodes spaced ``h``, may miss it when they are less than
+    ``2 (clearance + margin)`` apart. For each such pair: points spaced ``h / 2`` along
+    the line through the middle of their closest points, across the gap, where both
+    obstacles are at least ``clearance - h`` away (so the nodes nearest them form a
+    connected chain through the gap). None if there is no such gap.
+    """
+    c, obs = problem.clearance, problem.obstacles
+    pts = []
+    for i in range(len(obs)):
+        for j in range(i + 1, len(obs)):
+            bi = _boundary_points(obs[i])
+            pa = bi[int(np.argmin(obs[j].signed_distance(bi[:, 0], bi[:, 1])))]
+            bj = _boundary_points(obs[j])
+            pb = bj[int(np.argmin(obs[i].signed_distance(bj[:, 0], bj[:, 1])))]
+            sep = float(np.hypot(*(pb - pa)))
+            if not 2 * c < sep < 2 * (c + margin):
+                continue
+            mid, u = 0.5 * (pa + pb), (pb - pa) / sep
+            perp = np.array([-u[1], u[0]])
+            t = np.arange(-1.0, 1.0 + 1e-9, 0.5 * h)
+            line = mid + t[:, None] * perp
+            d = np.minimum(obs[i].signed_distance(line[:, 0], line[:, 1]), obs[j].signed_distance(line[:, 0], line[:, 1]))
+            out = np.ones(t.size, dtype=bool)
+            for sign in (1, -1):  # from the middle outwards, until the guarded grid is free again
+                k = np.flatnonzero(t * sign >= 0)[:: sign]
+                past = np.flatnonzero(d[k] >= c + margin + h)
+                if past.size:
+                    out[k[past[0] + 1 :]] = False
+            pts.append(line[out & (d >= c - h)])
+    return np.vstack(pts) if pts else None
+
+
+def _through_gap(problem: PlanningProblem, rays: list[int], sig: int, length: float, poly: np.ndarray):
+    """A route that may run through a carved gap, moved clear of the obstacles; None if it cannot be.
+
+    The route is resampled every 2 cm and each sample closer than the clearance to an
+    obstacle is pushed along that obstacle's distance gradient (steps shrinking from
+    5 mm), so in a gap the pushes of both sides meet in its middle. The route is kept if
+    every sample ends at least 1 mm beyond the clearance with its class unchanged.
+    Returns ``(signature, length, polyline, pushed)``.
+    """
+    c = problem.clearance
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    P = _resample(poly, np.concatenate([[0.0], np.cumsum(seg)]), 0.02)
+
+    def sd(Q):
+        return np.stack([o.signed_distance(Q[:, 0], Q[:, 1]) for o in problem.obstacles])
+
+    near = np.flatnonzero(sd(P).min(0) < c + 0.05)
+    near = near[(near > 0) & (near < len(P) - 1)]  # the ends stay
+    if not np.any(sd(P[near]) < c):
+        return sig, length, poly, False
+    Q, e, step = P[near], 1e-6, 0.005
+    for _ in range(300):
+        d = sd(Q)
+        bad = d < c + 0.005
+        if not bad.any():
+            break
+        gx, gy = (sd(Q + [e, 0.0]) - d) / e, (sd(Q + [0.0, e]) - d) / e
+        Q = Q + step * np.stack([(bad * gx).sum(0), (bad * gy).sum(0)], axis=1)
+        step = max(0.97 * step, 2e-4)
+    if problem.room is not None:
+        r = problem.room
+        Q = np.stack([np.clip(Q[:, 0], r.xmin, r.xmax), np.clip(Q[:, 1], r.ymin, r.ymax)], axis=1)
+    P[near] = Q
+    if sd(Q).min() < c + 1e-3 or signature(problem, P, rays) != sig:
+        return None
+    P = np.vstack([P[:-1:3], P[-1:]])
+    short = _shortcut(problem, P, 0.06, 0.0)
+    if signature(problem, short, rays) == sig:
+        P = short
+    return sig, float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))), P, True
+
+
+def _resample(poly: np.ndarray, arc: np.ndarray, ds: float) -> np.ndarray:
+    s = np.linspace(0.0, arc[-1], int(arc[-1] / ds) + 2)
+    return np.stack([np.interp(s, arc, poly[:, i]) for i in range(2)], axis=1)
 
 
 def sides(problem: PlanningProblem, x: np.ndarray, y: np.ndarray) -> dict:

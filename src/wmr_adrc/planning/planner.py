@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -295,6 +295,10 @@ def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
 def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_rounds: int) -> _Descent:
     """Solve, check densely, refine, from one first guess; never raises for a failed solve."""
     k, T = options.degree, problem.duration
+    if getattr(cand, "tight", False) and options.obstacles_per_point < 2:
+        # in a gap between two obstacles each point must keep clear of both: with only
+        # its nearest one, the refinement flips between them round after round
+        options = replace(options, obstacles_per_point=2)
     m = knots_tau.size - k - 1 - 4
     c0, guess = cand.c, cand.guess
     initial_cost = spline_cost(BSplineReference(knots_t, c0, k, T), options)
