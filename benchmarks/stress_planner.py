@@ -64,7 +64,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--starts", type=int, default=12, help="random multi-starts per problem")
-    ap.add_argument("--only", type=int, nargs="*", help="run only these problems (indices; the others are drawn, not solved)")
+    ap.add_argument(
+        "--only", type=int, nargs="*", help="run only these problems (indices; the others are drawn, not solved)"
+    )
     args = ap.parse_args(argv)
 
     from wmr_adrc.errors import PlanningError

@@ -114,9 +114,11 @@ class OccupancyGrid:
         self.h, self.shape, self.problem = h, (nx, ny), problem
         self.extra = 1.5 * h + 0.02 if extra is None else extra
         self.free = ~collides(problem, self.gx, self.gy, self.extra)
+        self.carved = np.zeros(nx * ny, dtype=bool)  # nodes free only because they were carved
         if carve is not None and len(carve):  # nodes nearest these points are free (a tight gap's midline)
             ij = np.rint((np.asarray(carve, dtype=float) - lo) / h).astype(int)
             ij = ij[(ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)]
+            self.carved.reshape(nx, ny)[ij[:, 0], ij[:, 1]] = ~self.free[ij[:, 0], ij[:, 1]]
             self.free[ij[:, 0], ij[:, 1]] = True
         idx = np.arange(nx * ny).reshape(nx, ny)
         rows, cols, wts = [], [], []
@@ -289,21 +291,25 @@ def candidate_guesses(
         carve = gap_midlines(problem, extra + 1.5 * h, h)
         found = class_routes(problem, p, q, rays, OccupancyGrid(problem, p, q, extra=extra, carve=carve))
         if carve is not None:  # routes through a carved gap: pushed to its middle, or dropped
-            found = sorted((r for r in (_through_gap(problem, rays, *r) for r in found) if r is not None), key=lambda r: r[1])
+            found = sorted(
+                (r for r in (_through_gap(problem, rays, *r) for r in found) if r is not None), key=lambda r: r[1]
+            )
+            if not any(not r[3] for r in found):  # only through tight gaps (a door): the finer grid below
+                found = []
     if not found:
         poly = grid_path(problem, p, q)
         if poly is None:  # a tight passage: no guard band round the inflated obstacles
             poly = grid_path(problem, p, q, OccupancyGrid(problem, p, q, extra=0.0, cells=180))
         found = [] if poly is None else [(0, float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1))), poly)]
     seen = {cand.signature for cand in out}
-    for _sig, length, poly, *pushed in found:
+    for _sig, length, poly, *tight in found:
         full = np.vstack([a, poly, b]) if ends_ok else poly
         sig = signature(problem, full, rays)
         if sig in seen:
             continue
         seen.add(sig)
         cr, r0, r1 = route_guess(problem, options, knots, full)
-        out.append(Candidate(cr, r0, r1, "grid", sig, length, full, bool(pushed and pushed[0])))
+        out.append(Candidate(cr, r0, r1, "grid", sig, length, full, bool(tight and tight[0])))
     if not out:
         out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
     return out
@@ -366,12 +372,12 @@ def signature(problem: PlanningProblem, poly: np.ndarray, rays: list[int]) -> in
 def class_routes(
     problem: PlanningProblem, a: np.ndarray, b: np.ndarray, rays: list[int], grid: OccupancyGrid | None = None
 ) -> list:
-    """The shortest grid route of every class from a to b: ``[(signature, length, polyline)]``, shortest first.
+    """The shortest grid route of every class from a to b: ``[(signature, length, polyline, carved)]``, shortest first.
 
     Dijkstra on the grid lifted to (node, crossing parities): 2^len(rays) copies of the
     grid, an edge changing the parities of the rays it crosses. Polylines are shortcut
     (line of sight, guarded) and keep their class (a shortcut that would change it is
-    not taken).
+    not taken); ``carved``: the route uses nodes the grid's ``carve`` freed.
     """
     g = grid or OccupancyGrid(problem, a, b)
     if g.flat_free.size == 0:
@@ -395,14 +401,14 @@ def class_routes(
         chain = [end]
         while chain[-1] != ia * ns:
             chain.append(int(pred[chain[-1]]))
-        cells = xy[np.array(chain[::-1]) // ns]
+        nodes = np.array(chain[::-1]) // ns
+        cells = xy[nodes]
         poly = np.vstack([a, cells, b])
         short = _shortcut(problem, poly, g.h, max(0.5 * g.extra, 0.0))
         if signature(problem, short, rays) != signature(problem, poly, rays):
             short = poly
-        out.append(
-            (signature(problem, short, rays), float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1))), short)
-        )
+        length = float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1)))
+        out.append((signature(problem, short, rays), length, short, bool(g.carved[nodes].any())))
     out.sort(key=lambda r: r[1])
     return out
 
@@ -447,10 +453,12 @@ def gap_midlines(problem: PlanningProblem, margin: float, h: float) -> np.ndarra
             perp = np.array([-u[1], u[0]])
             t = np.arange(-1.0, 1.0 + 1e-9, 0.5 * h)
             line = mid + t[:, None] * perp
-            d = np.minimum(obs[i].signed_distance(line[:, 0], line[:, 1]), obs[j].signed_distance(line[:, 0], line[:, 1]))
+            d = np.minimum(
+                obs[i].signed_distance(line[:, 0], line[:, 1]), obs[j].signed_distance(line[:, 0], line[:, 1])
+            )
             out = np.ones(t.size, dtype=bool)
             for sign in (1, -1):  # from the middle outwards, until the guarded grid is free again
-                k = np.flatnonzero(t * sign >= 0)[:: sign]
+                k = np.flatnonzero(t * sign >= 0)[::sign]
                 past = np.flatnonzero(d[k] >= c + margin + h)
                 if past.size:
                     out[k[past[0] + 1 :]] = False
@@ -458,14 +466,14 @@ def gap_midlines(problem: PlanningProblem, margin: float, h: float) -> np.ndarra
     return np.vstack(pts) if pts else None
 
 
-def _through_gap(problem: PlanningProblem, rays: list[int], sig: int, length: float, poly: np.ndarray):
+def _through_gap(problem: PlanningProblem, rays: list[int], sig: int, length: float, poly: np.ndarray, tight: bool):
     """A route that may run through a carved gap, moved clear of the obstacles; None if it cannot be.
 
     The route is resampled every 2 cm and each sample closer than the clearance to an
     obstacle is pushed along that obstacle's distance gradient (steps shrinking from
     5 mm), so in a gap the pushes of both sides meet in its middle. The route is kept if
     every sample ends at least 1 mm beyond the clearance with its class unchanged.
-    Returns ``(signature, length, polyline, pushed)``.
+    Returns ``(signature, length, polyline, tight)`` (``tight``: it runs through a carved gap).
     """
     c = problem.clearance
     seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
@@ -476,8 +484,8 @@ def _through_gap(problem: PlanningProblem, rays: list[int], sig: int, length: fl
 
     near = np.flatnonzero(sd(P).min(0) < c + 0.05)
     near = near[(near > 0) & (near < len(P) - 1)]  # the ends stay
-    if not np.any(sd(P[near]) < c):
-        return sig, length, poly, False
+    if not tight or not np.any(sd(P[near]) < c):
+        return sig, length, poly, tight
     Q, e, step = P[near], 1e-6, 0.005
     for _ in range(300):
         d = sd(Q)

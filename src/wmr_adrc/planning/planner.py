@@ -295,9 +295,10 @@ def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
 def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_rounds: int) -> _Descent:
     """Solve, check densely, refine, from one first guess; never raises for a failed solve."""
     k, T = options.degree, problem.duration
-    if getattr(cand, "tight", False) and options.obstacles_per_point < 2:
+    if getattr(cand, "tight", False) and options.obstacles_per_point < 2 and max_rounds > 1:
         # in a gap between two obstacles each point must keep clear of both: with only
-        # its nearest one, the refinement flips between them round after round
+        # its nearest one, the refinement flips between them round after round (a
+        # screening solve, one round, does not refine: it keeps the smaller NLP)
         options = replace(options, obstacles_per_point=2)
     m = knots_tau.size - k - 1 - 4
     c0, guess = cand.c, cand.guess
