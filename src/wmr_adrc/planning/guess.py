@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.ndimage import binary_dilation
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
@@ -147,6 +146,8 @@ class OccupancyGrid:
 
     def blocking(self, a: np.ndarray, b: np.ndarray) -> list[int]:
         """Obstacles (indices) that border both the component of a and that of b (a, b not connected)."""
+        from scipy.ndimage import binary_dilation  # only here (a refused problem): 0.3-0.6 s to import
+
         _, labels = connected_components(self.graph, directed=False)
         la, lb = labels[self.nearest(a)], labels[self.nearest(b)]
         lab = labels.reshape(self.shape)
