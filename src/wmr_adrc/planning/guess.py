@@ -27,6 +27,8 @@ __all__ = [
     "grid_path",
     "initial_guess",
     "no_path_between",
+    "pinch_pairs",
+    "pinched",
     "route_guess",
     "sides",
     "signature",
@@ -226,7 +228,7 @@ class Candidate:
     signature: int = 0
     length: float = float("nan")
     poly: np.ndarray | None = None  # the route (m, 2) it follows
-    tight: bool = False  # the route runs through a gap narrower than the first-guess grid sees
+    tight: bool = False  # the route runs through a pinch (:func:`pinch_pairs`)
 
 
 def _speeds(problem: PlanningProblem, length: float) -> tuple[float, float]:
@@ -303,16 +305,19 @@ def candidate_guesses(
             poly = grid_path(problem, p, q, OccupancyGrid(problem, p, q, extra=0.0, cells=180))
         found = [] if poly is None else [(0, float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1))), poly)]
     seen = {cand.signature for cand in out}
-    for _sig, length, poly, *tight in found:
+    for _sig, length, poly, *_carved in found:
         full = np.vstack([a, poly, b]) if ends_ok else poly
         sig = signature(problem, full, rays)
         if sig in seen:
             continue
         seen.add(sig)
         cr, r0, r1 = route_guess(problem, options, knots, full)
-        out.append(Candidate(cr, r0, r1, "grid", sig, length, full, bool(tight and tight[0])))
+        out.append(Candidate(cr, r0, r1, "grid", sig, length, full))
     if not out:
         out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
+    pairs = pinch_pairs(problem)
+    for cand in out:
+        cand.tight = cand.poly is not None and pinched(problem, cand.poly, pairs)
     return out
 
 
@@ -428,6 +433,50 @@ def _boundary_points(o, n: int = 256) -> np.ndarray:
     return np.stack([x, y], axis=1)
 
 
+def _separation(oi, oj) -> tuple[float, np.ndarray, np.ndarray]:
+    """Distance between two obstacles and their closest boundary points (sampled, 256 per boundary)."""
+    bi = _boundary_points(oi)
+    di = oj.signed_distance(bi[:, 0], bi[:, 1])
+    pa = bi[int(np.argmin(di))]
+    bj = _boundary_points(oj)
+    pb = bj[int(np.argmin(oi.signed_distance(bj[:, 0], bj[:, 1])))]
+    return float(di.min()), pa, pb
+
+
+#: Room [m] for the reference point below which a gap between two obstacles is a pinch.
+PINCH_ROOM = 0.05
+
+
+def pinch_pairs(problem: PlanningProblem, room: float = PINCH_ROOM) -> list[tuple[int, int]]:
+    """Pairs of obstacles whose gap is open but leaves less than ``room`` [m] for the reference point.
+
+    In such a gap each collocation point must keep clear of both obstacles: constrained
+    by its nearest one only, the refinement flips between them round after round (the
+    0.42 m door: 4 solves against 2; stress problem 4: 9 against 2).
+    """
+    c, obs = problem.clearance, problem.obstacles
+    out = []
+    for i in range(len(obs)):
+        for j in range(i + 1, len(obs)):
+            if 2 * c < _separation(obs[i], obs[j])[0] < 2 * c + room:
+                out.append((i, j))
+    return out
+
+
+def pinched(problem: PlanningProblem, poly: np.ndarray, pairs, room: float = PINCH_ROOM) -> bool:
+    """Whether a route (m, 2) passes through the gap of one of ``pairs`` (near both at once)."""
+    if not pairs or len(poly) < 2:
+        return False
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    P = _resample(poly, np.concatenate([[0.0], np.cumsum(seg)]), 0.02)
+    c, obs = problem.clearance, problem.obstacles
+    for i, j in pairs:
+        near = np.maximum(obs[i].signed_distance(P[:, 0], P[:, 1]), obs[j].signed_distance(P[:, 0], P[:, 1]))
+        if near.min() < c + room:
+            return True
+    return False
+
+
 def gap_midlines(problem: PlanningProblem, margin: float, h: float) -> np.ndarray | None:
     """Points on the midlines of the gaps between obstacles that the guarded grid cannot see.
 
@@ -443,13 +492,10 @@ def gap_midlines(problem: PlanningProblem, margin: float, h: float) -> np.ndarra
     pts = []
     for i in range(len(obs)):
         for j in range(i + 1, len(obs)):
-            bi = _boundary_points(obs[i])
-            pa = bi[int(np.argmin(obs[j].signed_distance(bi[:, 0], bi[:, 1])))]
-            bj = _boundary_points(obs[j])
-            pb = bj[int(np.argmin(obs[i].signed_distance(bj[:, 0], bj[:, 1])))]
-            sep = float(np.hypot(*(pb - pa)))
-            if not 2 * c < sep < 2 * (c + margin):
+            gap, pa, pb = _separation(obs[i], obs[j])
+            if not 2 * c < gap < 2 * (c + margin):
                 continue
+            sep = float(np.hypot(*(pb - pa)))
             mid, u = 0.5 * (pa + pb), (pb - pa) / sep
             perp = np.array([-u[1], u[0]])
             t = np.arange(-1.0, 1.0 + 1e-9, 0.5 * h)
