@@ -280,7 +280,7 @@ def candidate_guesses(
         length = float(np.sum(np.hypot(np.diff(xy[0]), np.diff(xy[1]))))
         out.append(Candidate(c, s0, s1, "hermite", signature(problem, xy.T, rays), length, xy.T[::20]))
         if routes <= 1:
-            return out
+            return _mark_pinched(problem, out)
 
     lead = min(0.3, 0.15 * max(L, 0.2))
     a1 = a + lead * np.array([math.cos(th0), math.sin(th0)])
@@ -315,10 +315,15 @@ def candidate_guesses(
         out.append(Candidate(cr, r0, r1, "grid", sig, length, full))
     if not out:
         out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
+    return _mark_pinched(problem, out)
+
+
+def _mark_pinched(problem: PlanningProblem, cands: list) -> list:
+    """Set ``tight`` on the candidates whose route passes a pinch; returns them."""
     pairs = pinch_pairs(problem)
-    for cand in out:
+    for cand in cands:
         cand.tight = cand.poly is not None and pinched(problem, cand.poly, pairs)
-    return out
+    return cands
 
 
 def initial_guess(

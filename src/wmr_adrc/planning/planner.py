@@ -11,7 +11,15 @@ from numpy.typing import ArrayLike
 
 from wmr_adrc.errors import ConfigError, PlanningError
 from wmr_adrc.planning.basis import assemble, end_weights, interval_of, place_slots
-from wmr_adrc.planning.guess import Candidate, candidate_guesses, no_path_between, route_guess, sides
+from wmr_adrc.planning.guess import (
+    Candidate,
+    candidate_guesses,
+    no_path_between,
+    pinch_pairs,
+    pinched,
+    route_guess,
+    sides,
+)
 from wmr_adrc.planning.nlp import DEFAULT_CACHE, SPARE_SLOTS, SolverCache, nlp_params, solve_once, structure
 from wmr_adrc.planning.problem import PlannerOptions, PlanningProblem, Room
 from wmr_adrc.planning.report import PlanReport
@@ -162,7 +170,7 @@ def plan(
         poly = np.vstack([problem.start[:2], pts, problem.goal[:2]])
         cr, r0, r1 = route_guess(problem, options, knots_tau, poly)
         length = float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1)))
-        cands = [Candidate(cr, r0, r1, "via", 0, length, poly)]
+        cands = [Candidate(cr, r0, r1, "via", 0, length, poly, pinched(problem, poly, pinch_pairs(problem)))]
     else:
         cands = candidate_guesses(problem, options, knots_tau)
     if cands[0].guess == "hermite (no grid path)":
@@ -296,9 +304,9 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
     """Solve, check densely, refine, from one first guess; never raises for a failed solve."""
     k, T = options.degree, problem.duration
     if getattr(cand, "tight", False) and options.obstacles_per_point < 2 and max_rounds > 1:
-        # in a gap between two obstacles each point must keep clear of both: with only
-        # its nearest one, the refinement flips between them round after round (a
-        # screening solve, one round, does not refine: it keeps the smaller NLP)
+        # through a pinch (guess.pinch_pairs) each point must keep clear of both obstacles:
+        # with only its nearest one, the refinement flips between them round after round
+        # (a screening solve, one round, does not refine: it keeps the smaller NLP)
         options = replace(options, obstacles_per_point=2)
     m = knots_tau.size - k - 1 - 4
     c0, guess = cand.c, cand.guess
