@@ -468,7 +468,7 @@ def pinch_pairs(problem: PlanningProblem, room: float = PINCH_ROOM) -> list[tupl
     return out
 
 
-def pinched(problem: PlanningProblem, poly: np.ndarray, pairs, room: float = PINCH_ROOM) -> bool:
+def pinched(problem: PlanningProblem, poly: np.ndarray, pairs: list[tuple[int, int]], room: float = PINCH_ROOM) -> bool:
     """Whether a route (m, 2) passes through the gap of one of ``pairs`` (near both at once)."""
     if not pairs or len(poly) < 2:
         return False
