@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.ndimage import binary_dilation
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
@@ -24,9 +23,12 @@ __all__ = [
     "class_routes",
     "collides",
     "crossings",
+    "gap_midlines",
     "grid_path",
     "initial_guess",
     "no_path_between",
+    "pinch_pairs",
+    "pinched",
     "route_guess",
     "sides",
     "signature",
@@ -96,7 +98,15 @@ class OccupancyGrid:
         lo, hi = cls.bounds(problem, a, b)
         return float(np.max(hi - lo)) / cells
 
-    def __init__(self, problem: PlanningProblem, a, b, extra: float | None = None, cells: int = 90):
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        a,
+        b,
+        extra: float | None = None,
+        cells: int = 90,
+        carve: np.ndarray | None = None,
+    ):
         lo, hi = self.bounds(problem, a, b)
         h = float(np.max(hi - lo)) / cells
         nx, ny = int(np.ceil((hi[0] - lo[0]) / h)) + 1, int(np.ceil((hi[1] - lo[1]) / h)) + 1
@@ -105,6 +115,12 @@ class OccupancyGrid:
         self.h, self.shape, self.problem = h, (nx, ny), problem
         self.extra = 1.5 * h + 0.02 if extra is None else extra
         self.free = ~collides(problem, self.gx, self.gy, self.extra)
+        self.carved = np.zeros(nx * ny, dtype=bool)  # nodes free only because they were carved
+        if carve is not None and len(carve):  # nodes nearest these points are free (a tight gap's midline)
+            ij = np.rint((np.asarray(carve, dtype=float) - lo) / h).astype(int)
+            ij = ij[(ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)]
+            self.carved.reshape(nx, ny)[ij[:, 0], ij[:, 1]] = ~self.free[ij[:, 0], ij[:, 1]]
+            self.free[ij[:, 0], ij[:, 1]] = True
         idx = np.arange(nx * ny).reshape(nx, ny)
         rows, cols, wts = [], [], []
         for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
@@ -132,6 +148,8 @@ class OccupancyGrid:
 
     def blocking(self, a: np.ndarray, b: np.ndarray) -> list[int]:
         """Obstacles (indices) that border both the component of a and that of b (a, b not connected)."""
+        from scipy.ndimage import binary_dilation  # only here (a refused problem): 0.3-0.6 s to import
+
         _, labels = connected_components(self.graph, directed=False)
         la, lb = labels[self.nearest(a)], labels[self.nearest(b)]
         lab = labels.reshape(self.shape)
@@ -210,6 +228,7 @@ class Candidate:
     signature: int = 0
     length: float = float("nan")
     poly: np.ndarray | None = None  # the route (m, 2) it follows
+    tight: bool = False  # the route runs through a pinch (:func:`pinch_pairs`)
 
 
 def _speeds(problem: PlanningProblem, length: float) -> tuple[float, float]:
@@ -261,7 +280,7 @@ def candidate_guesses(
         length = float(np.sum(np.hypot(np.diff(xy[0]), np.diff(xy[1]))))
         out.append(Candidate(c, s0, s1, "hermite", signature(problem, xy.T, rays), length, xy.T[::20]))
         if routes <= 1:
-            return out
+            return _mark_pinched(problem, out)
 
     lead = min(0.3, 0.15 * max(L, 0.2))
     a1 = a + lead * np.array([math.cos(th0), math.sin(th0)])
@@ -271,14 +290,22 @@ def candidate_guesses(
     found = []
     if routes > 1:  # a thin guard band only: a class through a narrow passage is still found
         h = OccupancyGrid.spacing(problem, p, q)
-        found = class_routes(problem, p, q, rays, OccupancyGrid(problem, p, q, extra=0.25 * h + 0.01))
+        extra = 0.25 * h + 0.01
+        carve = gap_midlines(problem, extra + 1.5 * h, h)
+        found = class_routes(problem, p, q, rays, OccupancyGrid(problem, p, q, extra=extra, carve=carve))
+        if carve is not None:  # routes through a carved gap: pushed to its middle, or dropped
+            found = sorted(
+                (r for r in (_through_gap(problem, rays, *r) for r in found) if r is not None), key=lambda r: r[1]
+            )
+            if not any(not r[3] for r in found):  # only through tight gaps (a door): the finer grid below
+                found = []
     if not found:
         poly = grid_path(problem, p, q)
         if poly is None:  # a tight passage: no guard band round the inflated obstacles
             poly = grid_path(problem, p, q, OccupancyGrid(problem, p, q, extra=0.0, cells=180))
         found = [] if poly is None else [(0, float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1))), poly)]
     seen = {cand.signature for cand in out}
-    for _sig, length, poly in found:
+    for _sig, length, poly, *_carved in found:
         full = np.vstack([a, poly, b]) if ends_ok else poly
         sig = signature(problem, full, rays)
         if sig in seen:
@@ -288,7 +315,15 @@ def candidate_guesses(
         out.append(Candidate(cr, r0, r1, "grid", sig, length, full))
     if not out:
         out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
-    return out
+    return _mark_pinched(problem, out)
+
+
+def _mark_pinched(problem: PlanningProblem, cands: list) -> list:
+    """Set ``tight`` on the candidates whose route passes a pinch; returns them."""
+    pairs = pinch_pairs(problem)
+    for cand in cands:
+        cand.tight = cand.poly is not None and pinched(problem, cand.poly, pairs)
+    return cands
 
 
 def initial_guess(
@@ -348,12 +383,12 @@ def signature(problem: PlanningProblem, poly: np.ndarray, rays: list[int]) -> in
 def class_routes(
     problem: PlanningProblem, a: np.ndarray, b: np.ndarray, rays: list[int], grid: OccupancyGrid | None = None
 ) -> list:
-    """The shortest grid route of every class from a to b: ``[(signature, length, polyline)]``, shortest first.
+    """The shortest grid route of every class from a to b: ``[(signature, length, polyline, carved)]``, shortest first.
 
     Dijkstra on the grid lifted to (node, crossing parities): 2^len(rays) copies of the
     grid, an edge changing the parities of the rays it crosses. Polylines are shortcut
     (line of sight, guarded) and keep their class (a shortcut that would change it is
-    not taken).
+    not taken); ``carved``: the route uses nodes the grid's ``carve`` freed.
     """
     g = grid or OccupancyGrid(problem, a, b)
     if g.flat_free.size == 0:
@@ -377,16 +412,157 @@ def class_routes(
         chain = [end]
         while chain[-1] != ia * ns:
             chain.append(int(pred[chain[-1]]))
-        cells = xy[np.array(chain[::-1]) // ns]
+        nodes = np.array(chain[::-1]) // ns
+        cells = xy[nodes]
         poly = np.vstack([a, cells, b])
         short = _shortcut(problem, poly, g.h, max(0.5 * g.extra, 0.0))
         if signature(problem, short, rays) != signature(problem, poly, rays):
             short = poly
-        out.append(
-            (signature(problem, short, rays), float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1))), short)
-        )
+        length = float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1)))
+        out.append((signature(problem, short, rays), length, short, bool(g.carved[nodes].any())))
     out.sort(key=lambda r: r[1])
     return out
+
+
+def _boundary_points(o, n: int = 256) -> np.ndarray:
+    """Points (n, 2) on an obstacle's boundary."""
+    if hasattr(o, "radius"):
+        a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+        return np.stack([o.center[0] + o.radius * np.cos(a), o.center[1] + o.radius * np.sin(a)], axis=1)
+    s = np.linspace(0.0, 4.0, n, endpoint=False)
+    x0, x1, y0, y1 = o.xmin, o.xmax, o.ymin, o.ymax
+    u = s % 1.0
+    side = s.astype(int)
+    x = np.choose(side, [x0 + u * (x1 - x0), np.full(n, x1), x1 - u * (x1 - x0), np.full(n, x0)])
+    y = np.choose(side, [np.full(n, y0), y0 + u * (y1 - y0), np.full(n, y1), y1 - u * (y1 - y0)])
+    return np.stack([x, y], axis=1)
+
+
+def _separation(oi, oj) -> tuple[float, np.ndarray, np.ndarray]:
+    """Distance between two obstacles and their closest boundary points (sampled, 256 per boundary)."""
+    bi = _boundary_points(oi)
+    di = oj.signed_distance(bi[:, 0], bi[:, 1])
+    pa = bi[int(np.argmin(di))]
+    bj = _boundary_points(oj)
+    pb = bj[int(np.argmin(oi.signed_distance(bj[:, 0], bj[:, 1])))]
+    return float(di.min()), pa, pb
+
+
+#: Room [m] for the reference point below which a gap between two obstacles is a pinch.
+PINCH_ROOM = 0.05
+
+
+def pinch_pairs(problem: PlanningProblem, room: float = PINCH_ROOM) -> list[tuple[int, int]]:
+    """Pairs of obstacles whose gap is open but leaves less than ``room`` [m] for the reference point.
+
+    In such a gap each collocation point must keep clear of both obstacles: constrained
+    by its nearest one only, the refinement flips between them round after round (the
+    0.42 m door: 4 solves against 2; stress problem 4: 9 against 2).
+    """
+    c, obs = problem.clearance, problem.obstacles
+    out = []
+    for i in range(len(obs)):
+        for j in range(i + 1, len(obs)):
+            if 2 * c < _separation(obs[i], obs[j])[0] < 2 * c + room:
+                out.append((i, j))
+    return out
+
+
+def pinched(problem: PlanningProblem, poly: np.ndarray, pairs: list[tuple[int, int]], room: float = PINCH_ROOM) -> bool:
+    """Whether a route (m, 2) passes through the gap of one of ``pairs`` (near both at once)."""
+    if not pairs or len(poly) < 2:
+        return False
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    P = _resample(poly, np.concatenate([[0.0], np.cumsum(seg)]), 0.02)
+    c, obs = problem.clearance, problem.obstacles
+    for i, j in pairs:
+        near = np.maximum(obs[i].signed_distance(P[:, 0], P[:, 1]), obs[j].signed_distance(P[:, 0], P[:, 1]))
+        if near.min() < c + room:
+            return True
+    return False
+
+
+def gap_midlines(problem: PlanningProblem, margin: float, h: float) -> np.ndarray | None:
+    """Points on the midlines of the gaps between obstacles that the guarded grid cannot see.
+
+    A gap between two obstacles is open (for the reference point) when they are more
+    than ``2 clearance`` apart; the first-guess grid, which keeps ``clearance + extra``
+    from them at its nodes spaced ``h``, may miss it when they are less than
+    ``2 (clearance + margin)`` apart. For each such pair: points spaced ``h / 2`` along
+    the line through the middle of their closest points, across the gap, where both
+    obstacles are at least ``clearance - h`` away (so the nodes nearest them form a
+    connected chain through the gap). None if there is no such gap.
+    """
+    c, obs = problem.clearance, problem.obstacles
+    pts = []
+    for i in range(len(obs)):
+        for j in range(i + 1, len(obs)):
+            gap, pa, pb = _separation(obs[i], obs[j])
+            if not 2 * c < gap < 2 * (c + margin):
+                continue
+            sep = float(np.hypot(*(pb - pa)))
+            mid, u = 0.5 * (pa + pb), (pb - pa) / sep
+            perp = np.array([-u[1], u[0]])
+            t = np.arange(-1.0, 1.0 + 1e-9, 0.5 * h)
+            line = mid + t[:, None] * perp
+            d = np.minimum(
+                obs[i].signed_distance(line[:, 0], line[:, 1]), obs[j].signed_distance(line[:, 0], line[:, 1])
+            )
+            out = np.ones(t.size, dtype=bool)
+            for sign in (1, -1):  # from the middle outwards, until the guarded grid is free again
+                k = np.flatnonzero(t * sign >= 0)[::sign]
+                past = np.flatnonzero(d[k] >= c + margin + h)
+                if past.size:
+                    out[k[past[0] + 1 :]] = False
+            pts.append(line[out & (d >= c - h)])
+    return np.vstack(pts) if pts else None
+
+
+def _through_gap(problem: PlanningProblem, rays: list[int], sig: int, length: float, poly: np.ndarray, tight: bool):
+    """A route that may run through a carved gap, moved clear of the obstacles; None if it cannot be.
+
+    The route is resampled every 2 cm and each sample closer than the clearance to an
+    obstacle is pushed along that obstacle's distance gradient (steps shrinking from
+    5 mm), so in a gap the pushes of both sides meet in its middle. The route is kept if
+    every sample ends at least 1 mm beyond the clearance with its class unchanged.
+    Returns ``(signature, length, polyline, tight)`` (``tight``: it runs through a carved gap).
+    """
+    c = problem.clearance
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    P = _resample(poly, np.concatenate([[0.0], np.cumsum(seg)]), 0.02)
+
+    def sd(Q):
+        return np.stack([o.signed_distance(Q[:, 0], Q[:, 1]) for o in problem.obstacles])
+
+    near = np.flatnonzero(sd(P).min(0) < c + 0.05)
+    near = near[(near > 0) & (near < len(P) - 1)]  # the ends stay
+    if not tight or not np.any(sd(P[near]) < c):
+        return sig, length, poly, tight
+    Q, e, step = P[near], 1e-6, 0.005
+    for _ in range(300):
+        d = sd(Q)
+        bad = d < c + 0.005
+        if not bad.any():
+            break
+        gx, gy = (sd(Q + [e, 0.0]) - d) / e, (sd(Q + [0.0, e]) - d) / e
+        Q = Q + step * np.stack([(bad * gx).sum(0), (bad * gy).sum(0)], axis=1)
+        step = max(0.97 * step, 2e-4)
+    if problem.room is not None:
+        r = problem.room
+        Q = np.stack([np.clip(Q[:, 0], r.xmin, r.xmax), np.clip(Q[:, 1], r.ymin, r.ymax)], axis=1)
+    P[near] = Q
+    if sd(Q).min() < c + 1e-3 or signature(problem, P, rays) != sig:
+        return None
+    P = np.vstack([P[:-1:3], P[-1:]])
+    short = _shortcut(problem, P, 0.06, 0.0)
+    if signature(problem, short, rays) == sig:
+        P = short
+    return sig, float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))), P, True
+
+
+def _resample(poly: np.ndarray, arc: np.ndarray, ds: float) -> np.ndarray:
+    s = np.linspace(0.0, arc[-1], int(arc[-1] / ds) + 2)
+    return np.stack([np.interp(s, arc, poly[:, i]) for i in range(2)], axis=1)
 
 
 def sides(problem: PlanningProblem, x: np.ndarray, y: np.ndarray) -> dict:
