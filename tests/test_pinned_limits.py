@@ -192,3 +192,17 @@ def test_rounding_that_crosses_the_step_limit_moves_u1_towards_zero():
             partial += want != 0.0
         assert w_out == w and (a, vn) == (want, want_vn)
     assert partial >= 100  # the fallback ran and stopped short of u1 = 0 in many cases (255 here)
+
+
+def test_the_step_budget_left_by_the_last_ramp_bounds_w():
+    """The ramp of the last sample (v_prev -> v) counts against this command's wheel step:
+    b |w - w_prev| <= r A T - |v - v_prev| (with the margin), so the wheel step of the command
+    is exactly r A T at most; a budget computed from the ramp's sum would pass a w beyond it."""
+    T, A = 0.5, 2.0  # r A T = 0.5 m/s per sample
+    cp = _cp(A=A, T=T)
+    margin = 1.0 - 1.0e-12
+    for v, v_prev, u2 in ((0.5, 0.3, 5.0), (0.3, 0.5, -5.0), (-0.2, -0.35, 4.0)):
+        a, w, vn = actuator_stage(cp, v, v_prev, 0.0, 0.0, u2)
+        budget = (0.5 * A * T * margin - abs(v - v_prev)) / 0.25
+        assert w == math.copysign(budget, u2)  # clipped to the budget left
+        assert step_within_limits(cp, v_prev, 0.0, v, w)
