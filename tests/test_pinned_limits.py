@@ -206,3 +206,47 @@ def test_the_step_budget_left_by_the_last_ramp_bounds_w():
         budget = (0.5 * A * T * margin - abs(v - v_prev)) / 0.25
         assert w == math.copysign(budget, u2)  # clipped to the budget left
         assert step_within_limits(cp, v_prev, 0.0, v, w)
+
+
+def test_u1_gets_what_the_friction_circle_leaves_when_the_rate_limit_holds_w_up():
+    """max_accel = 0.9 (not 1, where A^2 = A): w held at 4 - 0.2 by the wheel-rate budget, v = 0.2,
+    so |v w| = 0.76 < 0.9 and u1 = sqrt(0.9^2 - (v w)^2), times the traction margin."""
+    R_, B_ = 0.1, 0.15
+    cp = _cp(A=30.0, T=0.01)
+    cp[CP.r], cp[CP.b], cp[CP.max_accel] = R_, B_, 0.9
+    a, w, vn = actuator_stage(cp, 0.2, 0.2, 4.0, 5.0, 4.0)
+    assert math.hypot(a, 0.2 * w) <= 0.9
+    assert a == pytest.approx(math.sqrt(0.9**2 - (0.2 * w) ** 2), rel=1e-12) and a > 0.3
+
+
+def _slip(mc, ms, c, s, dx=0.0, dy=0.0, wr=math.nan, wl=math.nan, v=0.0, v_next=0.0, u2=0.0):
+    from wmr_adrc.controllers.laws import OUT, OUT_SIZE, slip_speed
+
+    cp = _cp(T=0.5)  # r = 0.5, b = 0.25
+    out = np.zeros(OUT_SIZE)
+    out[OUT.have_pose], out[OUT.mx], out[OUT.my], out[OUT.mc], out[OUT.ms] = 1.0, 1.0, 2.0, mc, ms
+    out[OUT.v], out[OUT.v_next], out[OUT.u2] = v, v_next, u2
+    return slip_speed(cp, out, 1.0 + dx, 2.0 + dy, c, s, wr, wl)
+
+
+def test_slip_speed_of_a_half_turn_in_one_sample_is_finite():
+    """Headings exactly opposite (c0 + c = s0 + s = 0): the mean heading falls back to the new one."""
+    got = _slip(1.0, 0.0, -1.0, 0.0, dx=0.5)  # moved 0.5 m along x in T = 0.5 s, turned by pi
+    # the new heading (-1, 0): forward -1 m/s, lateral 0, yaw pi / T; the command: at rest
+    assert got == pytest.approx(math.hypot(1.0 + 0.25 * math.pi / 0.5, 0.0), rel=1e-12)
+
+
+def test_slip_speed_of_a_large_turn_uses_the_bisector():
+    th = math.radians(150.0)  # h = |(1 + cos 150, sin 150)| = 0.52 < 1: the mean heading at 75 deg
+    got = _slip(1.0, 0.0, math.cos(th), math.sin(th), dx=0.5 * math.cos(th / 2), dy=0.5 * math.sin(th / 2))
+    want = math.hypot(1.0 + 0.25 * th / 0.5, 0.0)  # forward 1 m/s along the bisector, yaw th / T
+    assert got == pytest.approx(want, rel=1e-12)
+
+
+def test_slip_speed_takes_the_command_when_one_encoder_is_missing():
+    both = _slip(1.0, 0.0, 1.0, 0.0, dx=0.25, v=0.5, v_next=0.5)  # moved as commanded: no slip
+    assert both == pytest.approx(0.0, abs=1e-15)
+    assert _slip(1.0, 0.0, 1.0, 0.0, dx=0.25, wr=3.0, wl=math.nan, v=0.5, v_next=0.5) == both
+    assert _slip(1.0, 0.0, 1.0, 0.0, dx=0.25, wr=math.nan, wl=3.0, v=0.5, v_next=0.5) == both
+    enc = _slip(1.0, 0.0, 1.0, 0.0, dx=0.25, wr=3.0, wl=3.0, v=0.5, v_next=0.5)  # wheels 1.5 m/s, body 0.5
+    assert enc == pytest.approx(1.0, rel=1e-12)
