@@ -208,15 +208,17 @@ def test_the_step_budget_left_by_the_last_ramp_bounds_w():
         assert step_within_limits(cp, v_prev, 0.0, v, w)
 
 
-def test_u1_gets_what_the_friction_circle_leaves_when_the_rate_limit_holds_w_up():
-    """max_accel = 0.9 (not 1, where A^2 = A): w held at 4 - 0.2 by the wheel-rate budget, v = 0.2,
-    so |v w| = 0.76 < 0.9 and u1 = sqrt(0.9^2 - (v w)^2), times the traction margin."""
+@pytest.mark.parametrize("At, v", [(0.9, 0.2), (0.5, 0.1)])
+def test_u1_gets_what_the_friction_circle_leaves_when_the_rate_limit_holds_w_up(At, v):
+    """max_accel != 1 (where A^2 = A): w held near 4 by the wheel-rate budget (it may fall by 0.2),
+    |v w| < max_accel, so u1 = sqrt(max_accel^2 - (v w)^2), times the traction margin."""
     R_, B_ = 0.1, 0.15
     cp = _cp(A=30.0, T=0.01)
-    cp[CP.r], cp[CP.b], cp[CP.max_accel] = R_, B_, 0.9
-    a, w, vn = actuator_stage(cp, 0.2, 0.2, 4.0, 5.0, 4.0)
-    assert math.hypot(a, 0.2 * w) <= 0.9
-    assert a == pytest.approx(math.sqrt(0.9**2 - (0.2 * w) ** 2), rel=1e-12) and a > 0.3
+    cp[CP.r], cp[CP.b], cp[CP.max_accel] = R_, B_, At
+    a, w, vn = actuator_stage(cp, v, v, 4.0, 5.0, 4.0)
+    assert w >= 3.8 and abs(v * w) < At
+    assert math.hypot(a, v * w) <= At
+    assert a == pytest.approx(math.sqrt(At**2 - (v * w) ** 2), rel=1e-12) and a > 0.2
 
 
 def _slip(mc, ms, c, s, dx=0.0, dy=0.0, wr=math.nan, wl=math.nan, v=0.0, v_next=0.0, u2=0.0):
