@@ -52,19 +52,25 @@ def as_real(x: Any) -> float:
     raise TypeError(f"not a real number: {x!r}")
 
 
+def _check_sequence(p: Any, n: int, names: str, prefix: str) -> None:
+    """TypeError/ValueError unless ``p`` is a tuple, a list, a shape-(n,) array or another
+    ordered sequence (not a string, bytes, mapping or set); the message starts with ``prefix``."""
+    tp = type(p)
+    if tp is not tuple and tp is not list:
+        if tp is np.ndarray:
+            if p.shape != (n,):
+                raise ValueError(f"{prefix}shape {p.shape}")
+        elif not isinstance(p, Sequence) or isinstance(p, _NOT_POSES):
+            raise TypeError(f"{prefix}not a sequence {names}: {type(p).__name__}")
+
+
 def as_pose(p: Any) -> tuple[float, float, float]:
     """``(x, y, theta)`` as floats from a tuple, list, shape-(3,) array or other sequence; else TypeError/ValueError.
 
     Refused: strings and bytes (a sequence of characters or small integers), mappings
     and sets (unordered: which element is x?), arrays of any other shape.
     """
-    tp = type(p)
-    if tp is not tuple and tp is not list:
-        if tp is np.ndarray:
-            if p.shape != (3,):
-                raise ValueError(f"shape {p.shape}")
-        elif not isinstance(p, Sequence) or isinstance(p, _NOT_POSES):
-            raise TypeError(f"not a sequence (x, y, theta): {type(p).__name__}")
+    _check_sequence(p, 3, "(x, y, theta)", "")
     x, y, th = p
     return as_real(x), as_real(y), as_real(th)
 
@@ -73,13 +79,7 @@ def as_wheel_speeds(w: Any) -> tuple[float, float]:
     """``(omega_r, omega_l)`` as floats, NaN for no reading (None, or a non-finite entry); else TypeError/ValueError."""
     if w is None:
         return math.nan, math.nan
-    tp = type(w)
-    if tp is not tuple and tp is not list:
-        if tp is np.ndarray:
-            if w.shape != (2,):
-                raise ValueError(f"wheel_speeds: shape {w.shape}")
-        elif not isinstance(w, Sequence) or isinstance(w, _NOT_POSES):
-            raise TypeError(f"wheel_speeds: not a sequence (omega_r, omega_l): {type(w).__name__}")
+    _check_sequence(w, 2, "(omega_r, omega_l)", "wheel_speeds: ")
     if len(w) != 2:
         raise ValueError(f"wheel_speeds: {len(w)} values, not (omega_r, omega_l)")
     wr, wl = as_real(w[0]), as_real(w[1])
