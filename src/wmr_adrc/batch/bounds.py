@@ -67,28 +67,12 @@ def check_size(d: dict, n_controllers: int, max_runs: int | None, where: str = "
 PHYSICS_STEP_COST = 130
 
 
-def _physics_params(d: dict) -> bool:
-    """Whether a study table may put a run on the physics plant (a varied ``plant.kind`` or plant table)."""
-    for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
-        if not isinstance(q, dict):
-            continue
-        keys = [q["key"]] if "key" in q else q.get("keys", [])
-        if isinstance(keys, list) and "plant.kind" in keys and "mujoco" in (q.get("values") or []):
-            return True
-        for case in (q.get("cases") or {}).values() if isinstance(q.get("cases"), dict) else ():
-            plant = case.get("plant") if isinstance(case, dict) else None
-            if isinstance(case, dict) and (
-                case.get("plant.kind") == "mujoco" or (isinstance(plant, dict) and plant.get("kind") == "mujoco")
-            ):
-                return True
-    return False
-
-
-def study_steps(d: dict, runs: int, scn: Scenario) -> int:
+def study_steps(d: dict, runs: int, scn: Scenario, physics: bool = False) -> int:
     """The study's work in controller samples of the kinematic kernel (the longest varied duration counts).
 
-    A study that may run on the physics plant counts every run there: its
-    ``duration / physics.timestep`` MuJoCo steps, each :data:`PHYSICS_STEP_COST` samples.
+    ``physics``: some run may be on the physics plant (:attr:`Study.uses_physics`); then
+    every run counts as there: its ``duration / physics.timestep`` MuJoCo steps, each
+    :data:`PHYSICS_STEP_COST` samples.
     """
     duration, T, h = scn.duration, scn.period, scn.physics.timestep
     for q in d.get("param", []) if isinstance(d.get("param", []), list) else []:
@@ -108,18 +92,19 @@ def study_steps(d: dict, runs: int, scn: Scenario) -> int:
             T = min(T, min(nums))
         if "physics.timestep" in keys and nums and min(nums) > 0:
             h = min(h, min(nums))
-    if scn.plant.kind == "mujoco" or _physics_params(d):
+    if physics:
         return runs * (int(duration / min(T, h)) + 1) * PHYSICS_STEP_COST
     return runs * (int(duration / T) + 1)
 
 
-def check_steps(d: dict, runs: int, scn: Scenario, max_steps: int | None, where: str = "") -> None:
+def check_steps(
+    d: dict, runs: int, scn: Scenario, max_steps: int | None, where: str = "", physics: bool = False
+) -> None:
     """Refuse a study of more than ``max_steps`` controller samples (default :data:`MAX_STEPS`)."""
     bound = MAX_STEPS if max_steps is None else max_steps
     if max_steps is None and d.get("max_steps") is not None:
         bound = integer(f"{where}max_steps", d["max_steps"], minimum=1)
-    steps = study_steps(d, runs, scn)
-    physics = scn.plant.kind == "mujoco" or _physics_params(d)
+    steps = study_steps(d, runs, scn, physics)
     if steps > bound:
         hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
         raise ConfigError(

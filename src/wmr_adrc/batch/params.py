@@ -60,6 +60,15 @@ class Param:
             return {k: value * f for k, f in zip(self.keys, self.scale)}
         return dict.fromkeys(self.keys, value)
 
+    def selects_physics_plant(self) -> bool:
+        """Whether some grid value puts a run on the physics plant (``plant.kind`` or a ``plant`` table)."""
+        for v in self.values:
+            o = self.overrides(v)
+            table = o.get("plant")
+            if o.get("plant.kind") == "mujoco" or (isinstance(table, dict) and table.get("kind") == "mujoco"):
+                return True
+        return False
+
     def to_dict(self) -> dict:
         """Plain data for :meth:`from_dict` (``scale`` and ``cases`` only when given: fingerprints stay)."""
         d = {"name": self.name, "keys": list(self.keys), "kind": self.kind, "values": list(self.values)}

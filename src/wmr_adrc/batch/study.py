@@ -116,15 +116,7 @@ class Study:
     @property
     def uses_physics(self) -> bool:
         """Whether some run is on the physics plant (``plant.kind = "mujoco"``, in the base or varied)."""
-        if self.base.get("plant", {}).get("kind") == "mujoco":
-            return True
-        for p in self.grid_params:
-            for v in p.values:
-                o = p.overrides(v)
-                table = o.get("plant")
-                if o.get("plant.kind") == "mujoco" or (isinstance(table, dict) and table.get("kind") == "mujoco"):
-                    return True
-        return False
+        return self.base.get("plant", {}).get("kind") == "mujoco" or any(p.selects_physics_plant() for p in self.params)
 
     @property
     def n_chunks(self) -> int:
@@ -220,7 +212,8 @@ def study_from_table(
     ``max_runs`` (default: the file's ``max_runs`` key, else :data:`MAX_RUNS`) bounds the
     study's size; it is checked first, from the counts alone (:func:`check_size`).
     ``max_steps`` (default: the file's key, else :data:`MAX_STEPS`) bounds its work, checked
-    once the base scenario is known, before any grid value is (:func:`check_steps`).
+    once the base scenario and the parameters are known, before any grid value is checked
+    on the scenario (:func:`check_steps`).
     """
     where = f"{source}: " if source else ""
     if not isinstance(d, dict):
@@ -247,7 +240,6 @@ def study_from_table(
             scn = scenario_from_dict(base, base_scn.base_dir, reference=ref)
     except ConfigError as exc:
         raise ConfigError(f"{where}set: {exc}") from None
-    check_steps(d, runs, scn, max_steps, where)
     base = scenario_to_dict(scn)
     base_scenario(base, base_scn.base_dir, scn)
     ctrls = d.get("controllers", list(scn.controllers))
@@ -259,7 +251,9 @@ def study_from_table(
     plist = d.get("param", [])
     if not isinstance(plist, list):
         raise ConfigError(f"{where}param: must be an array of tables ([[param]])")
-    params = tuple(parse_param(i, p, where) for i, p in enumerate(plist))
+    params = tuple(parse_param(i, p, where) for i, p in enumerate(plist))  # bounded by check_size
+    physics = scn.plant.kind == "mujoco" or any(p.selects_physics_plant() for p in params)
+    check_steps(d, runs, scn, max_steps, where, physics)  # before any value is checked on the scenario
     names = [p.name for p in params]
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}param: two parameters named {next(n for n in names if names.count(n) > 1)!r}")
