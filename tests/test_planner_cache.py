@@ -82,6 +82,30 @@ def test_damaged_cache_is_rebuilt(compiled_dir, tmp_path, damage):
     np.testing.assert_array_equal(ref.coefficients, good.coefficients)
 
 
+def test_published_library_loads_without_hashing(compiled_dir, monkeypatch):
+    """An untouched published library is recognised by its identity (size, mtime, inode): no hash is computed."""
+
+    def no_hash(path):
+        raise AssertionError("hashed")
+
+    monkeypatch.setattr(disk, "_sha256", no_hash)
+    assert disk.load(compiled_dir, KEY, {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes"}) is not None
+
+
+def test_library_damaged_in_place_is_rebuilt(tmp_path):
+    """A library overwritten where it lies (same inode, new mtime) fails the identity check, then the hash."""
+    assert disk.schedule(tmp_path, KEY, wait=True)
+    lib = tmp_path / f"{disk.disk_key(KEY)}.so"
+    with open(lib, "r+b") as f:
+        f.seek(lib.stat().st_size // 2)
+        byte = f.read(1)
+        f.seek(-1, 1)
+        f.write(bytes([byte[0] ^ 0xFF]))
+    assert disk.load(tmp_path, KEY, {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes"}) is None
+    ref = plan(SMALL, SMALL_OPTIONS, cache=SolverCache(directory=tmp_path, compile="never"))
+    assert ref.report.built and not ref.report.loaded and ref.report.status == "solved"
+
+
 def test_other_structure_is_not_loaded(compiled_dir):
     """The record names its structure: a library is never loaded for another one."""
     other = PlannerOptions(degree=3, intervals=2, collocation_per_interval=1, max_iter=299)

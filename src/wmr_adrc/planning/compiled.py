@@ -20,11 +20,15 @@ building it.)
   generates C, compiles it with ``cc -O0`` (13 s for the paper structure; ``-O1`` took
   43 s and solved no faster) and publishes it. The next process loads it.
 - **Safety.** The helper compiles into a private temporary directory and publishes by
-  atomic rename (library first, then a JSON record with its SHA-256), so concurrent
-  writers and readers never see half a file; a lock file keeps two helpers from
-  compiling the same structure at once. A reader loads only a library whose record
-  names the same structure and whose hash matches; anything else (missing, corrupt,
-  truncated, stale, failing to load, wrong sizes) is ignored and rebuilt.
+  atomic rename (library first, then a JSON record with its SHA-256 and its identity:
+  size, modification time in ns, inode and device, which the rename keeps), so
+  concurrent writers and readers never see half a file; a lock file keeps two helpers
+  from compiling the same structure at once. A reader loads only a library whose record
+  names the same structure and whose identity matches (the file published, untouched
+  since: no write, truncation or replacement) or, failing that, whose hash matches (a
+  copied cache directory; hashing the 6 MB library costs 6-22 ms, which a fresh process
+  no longer pays); anything else (missing, corrupt, truncated, stale, failing to load,
+  wrong sizes) is ignored and rebuilt.
 """
 
 from __future__ import annotations
@@ -84,6 +88,12 @@ def _sha256(path: pathlib.Path) -> str:
     return h.hexdigest()
 
 
+def _identity(path: pathlib.Path) -> list[int]:
+    """Size, modification time [ns], inode and device of a file (kept by an atomic rename)."""
+    st = path.stat()
+    return [st.st_size, st.st_mtime_ns, st.st_ino, st.st_dev]
+
+
 def load(directory: pathlib.Path, key: tuple, options: dict, name: str = "wmr_planner") -> Any:
     """The IPOPT solver of structure ``key`` from ``directory``, or None if there is no valid library."""
     import casadi as ca
@@ -94,7 +104,7 @@ def load(directory: pathlib.Path, key: tuple, options: dict, name: str = "wmr_pl
         lib = directory / f"{stem}.so"
         if record.get("format") != FORMAT or record.get("key") != json.loads(json.dumps(list(key), default=list)):
             return None
-        if record.get("sha256") != _sha256(lib):
+        if record.get("identity") != _identity(lib) and record.get("sha256") != _sha256(lib):
             return None  # corrupt, truncated or being replaced: rebuild (a helper will rewrite it)
         solver = ca.nlpsol(name, "ipopt", str(lib), options)
     except (OSError, ValueError, RuntimeError, TypeError, KeyError):
@@ -189,6 +199,7 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
                 "format": FORMAT,
                 "key": json.loads(json.dumps(list(key), default=list)),
                 "sha256": _sha256(tmp / "wmr_nlp.so"),
+                "identity": _identity(tmp / "wmr_nlp.so"),
                 "cflags": list(CFLAGS),
             }
             (tmp / "record.json").write_text(json.dumps(record))

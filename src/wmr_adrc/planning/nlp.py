@@ -4,7 +4,8 @@ Positions, obstacles, limits, duration and the collocation points are parameters
 NLP, so refinement rounds and new problems of the same shape reuse one compiled solver.
 What fixes the shape (:func:`structure`): degree, intervals, cost, quadrature points,
 obstacles constrained per point, which limits are enabled, collocation slots per
-interval and the IPOPT iteration limit.
+interval, the IPOPT iteration limit and the solver's flavour (``"solve"``, or
+``"screen"``: the looser IPOPT settings of a route class's screening solve).
 
 CasADi is imported inside the functions that need it, so importing the package (and
 every layer above it) does not pay for loading CasADi.
@@ -27,6 +28,7 @@ from wmr_adrc.trajectories.bspline import basis_matrices, clamped_knots
 
 __all__ = [
     "DEFAULT_CACHE",
+    "SCREEN_OPTIONS",
     "SPARE_SLOTS",
     "Nlp",
     "SolverCache",
@@ -78,9 +80,14 @@ class Nlp:
         return self._warm
 
 
-def ipopt_options(max_iter: int) -> dict:
-    """IPOPT options of the planner's cold-start solver."""
-    return {
+#: IPOPT settings of a screening solve (:data:`~wmr_adrc.planning.planner.SCREEN_MARGIN`
+#: covers the cost they leave): tolerance 1e-3 instead of 1e-8.
+SCREEN_OPTIONS: dict[str, Any] = {"ipopt.tol": 1e-3}
+
+
+def ipopt_options(max_iter: int, flavour: str = "solve") -> dict:
+    """IPOPT options of the planner's cold-start solver (``flavour="screen"``: of a screening solve)."""
+    opts = {
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "print_time": 0,
@@ -89,11 +96,12 @@ def ipopt_options(max_iter: int) -> dict:
         "ipopt.honor_original_bounds": "yes",
         "ipopt.mu_strategy": "adaptive",
     }
+    return {**opts, **SCREEN_OPTIONS} if flavour == "screen" else opts
 
 
 def sizes(key: tuple) -> dict:
     """Sizes of the NLP of structure ``key``: variables ``x``, parameters ``p``, constraints ``g``."""
-    k, nint, _cost, _nq, n_near, flags, per, _max_iter = key
+    k, nint, _cost, _nq, n_near, flags, per, _max_iter, _flavour = key
     n, n_slots = nint + k, nint * per
     n_p = 1 + 8 + 1 + 5 + 3 * n_slots * (k + 1) + n_slots + 5 * n_near * n_slots
     rows = n_near + 1 + int(flags[0]) + 2 * int(flags[1]) + 4 * int(flags[2])
@@ -186,7 +194,7 @@ def _from_disk(directory, key: tuple) -> Nlp | None:
     from wmr_adrc.planning.compiled import load
 
     t0 = time.perf_counter()
-    got = load(directory, key, ipopt_options(key[-1]))
+    got = load(directory, key, ipopt_options(key[7], key[8]))
     if got is None:
         return None
     solver, lib = got
@@ -194,11 +202,11 @@ def _from_disk(directory, key: tuple) -> Nlp | None:
     have = {"x": solver.size1_in("x0"), "p": solver.size1_in("p"), "g": solver.size1_in("lbg")}
     if have != {k: want[k] for k in ("x", "p", "g")}:
         return None  # not the NLP it claims to be: rebuild
-    k, nint, _c, _q, n_near, _f, per, _m = key
+    k, nint, _c, _q, n_near, _f, per, _m, _fl = key
     return Nlp(
         solver,
         None,
-        ipopt_options(key[-1]),
+        ipopt_options(key[7], key[8]),
         want["n_coef"],
         per,
         n_near,
@@ -213,11 +221,21 @@ def _from_disk(directory, key: tuple) -> Nlp | None:
 DEFAULT_CACHE = SolverCache()
 
 
-def structure(problem: PlanningProblem, options: PlannerOptions, per: int) -> tuple:
-    """What fixes the NLP's shape; everything else is a parameter."""
+def structure(problem: PlanningProblem, options: PlannerOptions, per: int, flavour: str = "solve") -> tuple:
+    """What fixes the NLP's shape and its solver; everything else is a parameter."""
     flags = (problem.max_speed is not None, problem.max_angular_rate is not None, problem.max_wheel_speed is not None)
     n_near = min(len(problem.obstacles), options.obstacles_per_point)
-    return (options.degree, options.intervals, options.cost, options.n_quadrature, n_near, flags, per, options.max_iter)
+    return (
+        options.degree,
+        options.intervals,
+        options.cost,
+        options.n_quadrature,
+        n_near,
+        flags,
+        per,
+        options.max_iter,
+        flavour,
+    )
 
 
 def build(key: tuple) -> Nlp:
@@ -225,7 +243,7 @@ def build(key: tuple) -> Nlp:
     import casadi as ca
 
     t0 = time.perf_counter()
-    k, nint, cost, nq, n_near, flags, per, max_iter = key
+    k, nint, cost, nq, n_near, flags, per, max_iter, flavour = key
     knots = clamped_knots(1.0, nint, k)  # normalised time tau = t / T
     n = nint + k
     cxi, cyi = ca.SX.sym("cx", n - 4), ca.SX.sym("cy", n - 4)  # interior control points
@@ -299,7 +317,7 @@ def build(key: tuple) -> Nlp:
         g.append(r_ + off)
         g_lo += [0.0] * n_slots
     nlp = {"x": z, "p": p, "f": f, "g": ca.vertcat(*g)}
-    opts = ipopt_options(max_iter)
+    opts = ipopt_options(max_iter, flavour)
     solver = ca.nlpsol("wmr_planner", "ipopt", nlp, opts)
     return Nlp(solver, nlp, opts, n, per, n_near, len(g_lo), np.array(g_lo), time.perf_counter() - t0)
 

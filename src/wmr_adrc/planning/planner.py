@@ -26,7 +26,15 @@ from wmr_adrc.planning.report import PlanReport
 from wmr_adrc.planning.verify import dense_check, spline_cost
 from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
 
-__all__ = ["plan"]
+__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "plan"]
+
+#: Collocation points per knot interval of a route class's screening solve (fewer than the
+#: default 8: a smaller NLP, 0.5 instead of 0.9 ms of IPOPT's own work per iteration).
+SCREEN_COLLOCATION = 4
+#: A class is given the full descent unless its screening cost, less this fraction, is at
+#: least the best verified cost (screening costs of the coarser collocation differed from
+#: the full ones by -0.8 % to +0.2 % on the paper problem's classes).
+SCREEN_MARGIN = 0.02
 
 
 def _refuse(problem: PlanningProblem, msg: str, t_start: float, guess: str = ""):
@@ -185,49 +193,57 @@ def plan(
                 cands[0].guess,
             )
 
-    # route classes: a first solve (no refinement) of each, in order of length, skipping a
-    # class whose estimate (J >= L^2 / T + turn_weight Theta^2 / T, with L and Theta of its
-    # grid route shrunk for the guard band) cannot beat the best first solve; then the full
-    # descent (refinement and verification) of the classes in order of their first cost,
-    # until the next first cost exceeds the best verified cost
+    # route classes: a screening solve of each (one solve on the coarser collocation of
+    # SCREEN_COLLOCATION points per knot interval, no dense check), in order of length,
+    # skipping a class whose estimate (J >= L^2 / T + turn_weight Theta^2 / T, with L and
+    # Theta of its grid route shrunk for the guard band) cannot beat the best screening
+    # cost; then the full descent (full collocation, refinement and verification) of the
+    # classes in order of screening cost, each from its screening solution, until the next
+    # screening cost, less SCREEN_MARGIN, cannot beat the best verified cost
     best, first_fail, tried = None, None, []
-    iterations = rounds = 0
-    built_any = loaded_any = False
+    runs: list[_Descent] = []
     screened: list = []
-    for cand in cands:
-        bound = _estimate(problem, options, cand)
-        entry = {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
-        if len(screened) >= options.routes:
-            break
-        best1 = min((a.rep_kw["cost"] for _, a in screened if "cost" in a.rep_kw), default=np.inf)
-        if bound >= best1:
-            tried.append({**entry, "status": "skipped (estimate)"})
-            continue
-        one = 1 if len(cands) > 1 else options.max_rounds
-        att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, one)
-        screened.append((entry, att))
-    for entry, att in sorted(screened, key=lambda ea: ea[1].rep_kw.get("cost", np.inf)):
-        first = att
-        iterations += att.iterations
-        rounds += att.rounds
-        built_any |= att.built
-        loaded_any |= att.loaded
-        if att.status == "unverified" and att.rounds < options.max_rounds and "cost" in att.rep_kw:
-            if best is not None and att.rep_kw["cost"] >= best.rep_kw["cost"]:
-                tried.append({**entry, "status": "not refined", "first_cost": att.rep_kw["cost"]})
+    if len(cands) == 1:  # nothing to choose between: the full descent at once
+        screened.append((_entry(problem, options, cands[0]), None, cands[0]))
+    else:
+        coarse = options
+        if options.collocation_per_interval > SCREEN_COLLOCATION:
+            coarse = replace(options, collocation_per_interval=SCREEN_COLLOCATION)
+        for cand in cands:
+            entry = _entry(problem, options, cand)
+            bound = entry["bound"]
+            if len(screened) >= options.routes:
+                break
+            best1 = min((a.rep_kw["cost"] for _, a, _ in screened if a.status == "screened"), default=np.inf)
+            if bound >= best1:
+                tried.append({**entry, "status": "skipped (estimate)"})
                 continue
-            att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, att.cand, options.max_rounds)
-            iterations += att.iterations
-            rounds += att.rounds
-            built_any |= att.built
-            loaded_any |= att.loaded
+            scr = _descend(problem, coarse, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
+            runs.append(scr)
+            screened.append((entry, scr, cand))
+
+    def screen_cost(e) -> float:
+        return e[1].rep_kw["cost"] if e[1] is not None and e[1].status == "screened" else np.inf
+
+    for entry, scr, cand in sorted(screened, key=screen_cost):
+        start = None
+        if scr is not None and scr.status == "screened":
+            if best is not None and scr.rep_kw["cost"] * (1.0 - SCREEN_MARGIN) >= best.rep_kw["cost"]:
+                tried.append({**entry, "status": "not refined", "first_cost": scr.rep_kw["cost"]})
+                continue
+            start = scr.start
+        elif scr is not None and best is not None:  # its screening solve failed, another class is verified
+            tried.append({**entry, "status": scr.status, "message": scr.message})
+            continue
+        att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, options.max_rounds, start=start)
+        runs.append(att)
         cost = att.rep_kw.get("cost", float("nan"))
         tried.append(
             {
                 **entry,
                 "status": att.status,
                 "cost": cost,
-                "first_cost": first.rep_kw.get("cost"),
+                "first_cost": scr.rep_kw.get("cost") if scr is not None else None,
                 "rounds": att.rounds,
                 "sides": att.sides,
             }
@@ -236,7 +252,11 @@ def plan(
             best = att
         elif att.status != "solved" and first_fail is None:
             first_fail = att
-    tried.sort(key=lambda e: float(e["length"]))  # type: ignore[arg-type]  # in the order of the classes' route lengths
+    iterations = sum(a.iterations for a in runs)
+    rounds = sum(a.rounds for a in runs)
+    built_any = any(a.built for a in runs)
+    loaded_any = any(a.loaded for a in runs)
+    tried.sort(key=lambda e: float(e["length"]))  # in the order of the classes' route lengths
     if best is None:
         assert first_fail is not None  # no candidate solved: the first failure is reported
         att = first_fail
@@ -279,6 +299,13 @@ class _Descent:
     error: str = ""
     sides: dict | None = None
     cand: object = None
+    start: tuple | None = None  # a screening solve's solution: (control points (2, n), s0, s1)
+
+
+def _entry(problem: PlanningProblem, options: PlannerOptions, cand) -> dict:
+    """The report's entry of a route class: its signature, guess, route length and estimate."""
+    bound = _estimate(problem, options, cand)
+    return {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
 
 
 def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
@@ -300,8 +327,16 @@ def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
     return (0.9 * length) ** 2 / T + options.turn_weight * (0.5 * turn) ** 2 / T
 
 
-def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_rounds: int) -> _Descent:
-    """Solve, check densely, refine, from one first guess; never raises for a failed solve."""
+def _descend(
+    problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_rounds: int, *, screen=False, start=None
+) -> _Descent:
+    """Solve, check densely, refine, from one first guess; never raises for a failed solve.
+
+    ``start``: ``(control points, s0, s1)`` to start from instead of the guess's (whose
+    kind and cost stay the report's initial guess). ``screen``: one solve only, no dense
+    check; status ``"screened"``, ``rep_kw["cost"]`` IPOPT's objective (the planner's
+    quadrature of the cost) and ``start`` the solution.
+    """
     k, T = options.degree, problem.duration
     if getattr(cand, "tight", False) and options.obstacles_per_point < 2 and max_rounds > 1:
         # through a pinch (guess.pinch_pairs) each point must keep clear of both obstacles:
@@ -310,8 +345,12 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
         options = replace(options, obstacles_per_point=2)
     m = knots_tau.size - k - 1 - 4
     c0, guess = cand.c, cand.guess
-    initial_cost = spline_cost(BSplineReference(knots_t, c0, k, T), options)
-    s0, s1 = float(np.clip(cand.s0, lbx[-2], ubx[-2])), float(np.clip(cand.s1, lbx[-1], ubx[-1]))
+    # the guess's cost, for the report (a screening solve's is not reported)
+    initial_cost = float("nan") if screen else spline_cost(BSplineReference(knots_t, c0, k, T), options)
+    s0, s1 = cand.s0, cand.s1
+    if start is not None:
+        c0, s0, s1 = start
+    s0, s1 = float(np.clip(s0, lbx[-2], ubx[-2])), float(np.clip(s1, lbx[-1], ubx[-1]))
     z = z_init = np.clip(np.concatenate([c0[:, 2:-2].ravel(), [s0, s1]]), lbx, ubx)
     nint = options.intervals
     tau = np.linspace(0.0, 1.0, options.collocation_per_interval * nint + 1)
@@ -323,7 +362,7 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
     rep_kw: dict = {"initial_cost": initial_cost, "initial_guess": guess}
     while True:
         rounds += 1
-        nlp, source = cache.get(structure(problem, options, per))
+        nlp, source = cache.get(structure(problem, options, per, "screen" if screen else "solve"))
         built_any |= source == "built"
         loaded_any |= source == "disk"
         p = nlp_params(nlp, problem, options, slots[0], slots[1], knots_tau, assemble(z, problem, knots_tau, k))
@@ -361,6 +400,10 @@ def _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, max_ro
         lam = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         c = assemble(z, problem, knots_tau, k)
         s0, s1 = float(z[2 * m]), float(z[2 * m + 1])
+        if screen:
+            rep_kw.update(cost=float(sol["f"]), solver_status=status)
+            start = (c, s0, s1)
+            return _Descent("screened", None, rep_kw, iterations, rounds, built_any, loaded_any, cand=cand, start=start)
         ref = BSplineReference(knots_t, c, k, T)
         chk, grid = dense_check(ref, problem, options.check_step)
         new = _new_points(grid, problem, options, rounds)
