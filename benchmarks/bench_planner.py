@@ -122,18 +122,16 @@ def dense_check(xy: np.ndarray, problem) -> tuple[float, float]:
 def fresh_process_times(n: int) -> dict:
     """Plan time and whole-process wall time [s] of ``n`` fresh processes planning the paper problem.
 
-    The paper structure is compiled into the user cache directory first (as a previous
-    run's helper would have), so each process loads it instead of building the NLP.
+    Every structure the paper plan uses (its route classes' screening NLP and the full
+    one) is compiled into the user cache directory first (as a previous run's helpers
+    would have), so each process loads them instead of building the NLPs.
     """
     import subprocess
     import sys
 
     from wmr_adrc import planning
-    from wmr_adrc.planning.nlp import structure
 
-    opts = planning.PlannerOptions()
-    key = structure(planning.paper_problem(), opts, opts.collocation_per_interval + 1)
-    planning.SolverCache(compile="wait").get(key)
+    planning.plan(planning.paper_problem(), cache=planning.SolverCache(compile="wait"))
     code = (
         "from wmr_adrc import planning; r = planning.plan(planning.paper_problem()); "
         "print(r.report.solve_time, r.report.loaded)"

@@ -28,6 +28,7 @@ from wmr_adrc.planning import (
     plan,
     spline_cost,
 )
+from wmr_adrc.planning.planner import SCREEN_MARGIN
 from wmr_adrc.scenario.planning_io import reference_from_config
 from wmr_adrc.trajectories import PolynomialReference
 from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
@@ -468,6 +469,19 @@ def test_route_classes_find_the_cheaper_route(cluster_plans, tmp_path):
     assert best.report.cost == min(r["cost"] for r in solved)
     assert len({r["class"] for r in best.report.routes}) == len(best.report.routes)  # distinct classes
     assert spline_cost(best) == pytest.approx(best.report.cost, rel=1e-12)
+
+
+def test_screened_classes_are_dropped_only_beyond_the_margin(cluster_plans):
+    """A class left after its screening solve could not beat the verified best even by SCREEN_MARGIN."""
+    best, _ = cluster_plans
+    routes = best.report.routes
+    dropped = [r for r in routes if r["status"] == "not refined"]
+    assert dropped and any(r["status"] == "solved" for r in routes)
+    for r in dropped:
+        assert r["first_cost"] * (1.0 - SCREEN_MARGIN) >= best.report.cost
+    for r in routes:  # a class's screening cost (coarser collocation) is never taken for its verified cost
+        if r["status"] == "solved":
+            assert r["first_cost"] != r["cost"]
 
 
 def test_route_classes_match_multistart(cluster_plans):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
 from dataclasses import dataclass, replace
@@ -26,7 +27,7 @@ from wmr_adrc.planning.report import PlanReport
 from wmr_adrc.planning.verify import dense_check, spline_cost
 from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
 
-__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "plan"]
+__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "SCREEN_START_PENETRATION", "START_ROUNDS", "plan"]
 
 #: Collocation points per knot interval of a route class's screening solve (fewer than the
 #: default 8: a smaller NLP, 0.5 instead of 0.9 ms of IPOPT's own work per iteration).
@@ -35,6 +36,17 @@ SCREEN_COLLOCATION = 4
 #: least the best verified cost (screening costs of the coarser collocation differed from
 #: the full ones by -0.8 % to +0.2 % on the paper problem's classes).
 SCREEN_MARGIN = 0.02
+#: A screening solution that cuts more than this [m] into an inflated obstacle (between the
+#: coarse points) has a cost too low to rank its class: the class is screened again on the
+#: full collocation and ranked again, and descends from its guess. (A random 6-obstacle
+#: problem's class screened at 8.24 cutting 0.18 m in; its descent from there failed after
+#: 8 solves, 44 s; the best class costs 11.08.)
+SCREEN_START_PENETRATION = 0.05
+#: Most solves of a descent from a screening solution; unverified after them, the class
+#: descends from its guess (with ``max_rounds``). On that problem another class's descent
+#: from its screening solution (cutting 0.039 m in) stayed unverified after 8 solves (7.8 s)
+#: where the one from its guess was verified after 2 (0.08 s).
+START_ROUNDS = 3
 
 
 def _refuse(problem: PlanningProblem, msg: str, t_start: float, guess: str = ""):
@@ -198,8 +210,11 @@ def plan(
     # skipping a class whose estimate (J >= L^2 / T + turn_weight Theta^2 / T, with L and
     # Theta of its grid route shrunk for the guard band) cannot beat the best screening
     # cost; then the full descent (full collocation, refinement and verification) of the
-    # classes in order of screening cost, each from its screening solution, until the next
-    # screening cost, less SCREEN_MARGIN, cannot beat the best verified cost
+    # classes in order of screening cost, each from its screening solution (one that cuts
+    # into an obstacle is screened again on the full collocation and ranked again, then
+    # descends from its guess; so does one whose descent from its screening solution
+    # fails), until the next screening cost, less SCREEN_MARGIN, cannot beat the best
+    # verified cost
     best, first_fail, tried = None, None, []
     runs: list[_Descent] = []
     screened: list = []
@@ -222,21 +237,38 @@ def plan(
             runs.append(scr)
             screened.append((entry, scr, cand))
 
-    def screen_cost(e) -> float:
-        return e[1].rep_kw["cost"] if e[1] is not None and e[1].status == "screened" else np.inf
+    def screen_cost(scr) -> float:
+        return scr.rep_kw["cost"] if scr is not None and scr.status == "screened" else np.inf
 
-    for entry, scr, cand in sorted(screened, key=screen_cost):
+    queue = [(screen_cost(scr), i, False, entry, scr, cand) for i, (entry, scr, cand) in enumerate(screened)]
+    heapq.heapify(queue)
+    while queue:
+        _, i, rescreened, entry, scr, cand = heapq.heappop(queue)
         start = None
         if scr is not None and scr.status == "screened":
             if best is not None and scr.rep_kw["cost"] * (1.0 - SCREEN_MARGIN) >= best.rep_kw["cost"]:
                 tried.append({**entry, "status": "not refined", "first_cost": scr.rep_kw["cost"]})
                 continue
-            start = scr.start
+            if not rescreened:
+                if _penetration(problem, options, knots_t, scr.start[0]) > SCREEN_START_PENETRATION:
+                    # cutting into an obstacle between the coarse points, its cost is too low to
+                    # rank it: screened again on the full collocation (from its guess), and ranked again
+                    scr = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
+                    runs.append(scr)
+                    heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
+                    continue
+                start = scr.start
         elif scr is not None and best is not None:  # its screening solve failed, another class is verified
             tried.append({**entry, "status": scr.status, "message": scr.message})
             continue
-        att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, options.max_rounds, start=start)
+        most = options.max_rounds if start is None else min(options.max_rounds, START_ROUNDS)
+        att = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, most, start=start)
         runs.append(att)
+        if start is not None and att.status != "solved":  # from the screening solution it failed: from the guess
+            again = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, options.max_rounds)
+            runs.append(again)
+            if again.status == "solved":
+                att = again
         cost = att.rep_kw.get("cost", float("nan"))
         tried.append(
             {
@@ -300,6 +332,12 @@ class _Descent:
     sides: dict | None = None
     cand: object = None
     start: tuple | None = None  # a screening solve's solution: (control points (2, n), s0, s1)
+
+
+def _penetration(problem: PlanningProblem, options: PlannerOptions, knots_t: np.ndarray, c: np.ndarray) -> float:
+    """Worst penetration [m] into an inflated obstacle of the spline ``c``, checked every 10 ms."""
+    ref = BSplineReference(knots_t, c, options.degree, problem.duration)
+    return float(dense_check(ref, problem, 0.01)[0]["worst_penetration"])
 
 
 def _entry(problem: PlanningProblem, options: PlannerOptions, cand) -> dict:
