@@ -28,6 +28,8 @@ lint: $(STAMP)
 # date); the README's benchmark table is generated from it (benchmarks/report.py)
 BENCH_JSON ?= benchmarks/results/latest.json
 BENCH_REPEATS ?= 3
+# a baseline checkout's interpreter (its own venv) to compare fresh-process start-up with
+BENCH_BASE_PYTHON ?=
 bench: $(STAMP)
 	rm -f $(BENCH_JSON)
 	$(BIN)/python benchmarks/bench_simulator.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
@@ -35,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_batch.py --variants 10000 --loop 100 --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
 	$(BIN)/python benchmarks/bench_realtime.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
 	$(BIN)/python benchmarks/bench_physics.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON)
+	$(BIN)/python benchmarks/bench_startup.py --repeats $(BENCH_REPEATS) --json $(BENCH_JSON) $(if $(BENCH_BASE_PYTHON),--against $(BENCH_BASE_PYTHON))
 	$(BIN)/python benchmarks/report.py $(BENCH_JSON) README.md
 
 # Mutation check of the equations' modules (mutation/config.toml; not in CI: ~1-2 hours on

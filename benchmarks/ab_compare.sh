@@ -21,5 +21,6 @@ for b in simulator realtime batch planner physics; do
   stamp "new $b"; (cd "$N" && .venv/bin/python benchmarks/bench_$b.py $args --repeats 3 --json "$J") > "$O/new_${b}.txt" 2>&1
   if [ $have_base = 1 ]; then stamp "base $b again"; (cd "$B" && .venv/bin/python benchmarks/bench_$b.py $args) > "$O/base_${b}_2.txt" 2>&1; fi
 done
+stamp "startup, new and base alternated"; (cd "$N" && .venv/bin/python benchmarks/bench_startup.py --repeats 3 --json "$J" --against "$B/.venv/bin/python") > "$O/new_startup.txt" 2>&1
 (cd "$N" && .venv/bin/python benchmarks/report.py "$J" README.md)
 stamp done

@@ -66,6 +66,14 @@ ROWS = {
         f"python-control `input_output_response` {cell(e, 'python_control_ms')} ({ratio(e, 'ratio_python_control')}), "
         f"scipy `solve_ivp` {cell(e, 'scipy_ms')} ({ratio(e, 'ratio_scipy')})",
     ),
+    "bench_startup": lambda e: (
+        "fresh process: import, `paper-hermite`, simulate with the 3 controllers",
+        f"kernels cached {cell(e, 'warm_s')}; empty numba cache (everything compiles) {cell(e, 'cold_s')}",
+        f"baseline (`--against`): cached {cell(e, 'base_warm_s')} ({ratio(e, 'ratio_warm')}), empty cache "
+        f"{cell(e, 'base_cold_s')} ({ratio(e, 'ratio_cold')})"
+        if "base_cold_s" in e["metrics"]
+        else "n/a (no `--against` baseline in this run)",
+    ),
     "bench_planner": lambda e: (
         "planning the paper problem",
         f"{cell(e, 'ours_ms')} (first plan in a process {cell(e, 'ours_cold_s')}), worst penetration on the 1 ms "

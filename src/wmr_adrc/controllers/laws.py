@@ -122,7 +122,7 @@ def _dot(a, ax, b, n):
     return acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # not inlined: it runs only on the limited path (compile time, see actuator_stage)
 def command_within_limits(cp: np.ndarray, v: float, w: float) -> bool:
     """The command ``(v, w)`` and its wheel speeds (2)-(3) within the magnitude limits, exactly.
 
@@ -137,7 +137,7 @@ def command_within_limits(cp: np.ndarray, v: float, w: float) -> bool:
     return abs(wr) <= W and abs(wl) <= W and abs(v) <= cp[CP.max_v] and abs(w) <= cp[CP.max_w]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # not inlined (as command_within_limits)
 def step_within_limits(cp: np.ndarray, v0: float, w0: float, v1: float, w1: float) -> bool:
     """Consecutive commands ``(v0, w0) -> (v1, w1)``: each wheel speed (2)-(3) steps by at most A T, exactly."""
     r, b = cp[CP.r], cp[CP.b]
@@ -203,13 +203,26 @@ def actuator_stage(
     bit (so is a non-finite request: the callers detect it). Returns
     ``(u1, u2, v_next)`` applied.
     """
-    b = cp[CP.b]
     T = cp[CP.T]
     lim = min(min(cp[CP.max_wheel], cp[CP.max_wacc]), min(cp[CP.max_v], cp[CP.max_w]))
     if min(lim, cp[CP.max_accel]) == np.inf:
         return u1, u2, v + T * u1  # unlimited: skip the arithmetic (same result, bit for bit)
     if not (np.isfinite(u1) and np.isfinite(u2)):
         return u1, u2, v + T * u1
+    return _limited_command(cp, v, v_prev, w_prev, u1, u2)
+
+
+# Compiled once, called (not inlined) by every kernel that inlines actuator_stage: with its
+# exact checks inlined at each of their call sites it multiplied numba's inlining work (the
+# first compile of the closed loop took ~28 s against ~7 s before the traction limit);
+# a call costs nothing next to the arithmetic of a limited sample.
+@njit(cache=True)
+def _limited_command(
+    cp: np.ndarray, v: float, v_prev: float, w_prev: float, u1: float, u2: float
+) -> tuple[float, float, float]:
+    """Steps 1-3 of :func:`actuator_stage` for a finite request and some finite limit."""
+    b = cp[CP.b]
+    T = cp[CP.T]
     rW = cp[CP.r] * cp[CP.max_wheel]
     rAT = cp[CP.r] * cp[CP.max_wacc] * T * LIMIT_MARGIN
     dw = u2 - w_prev
@@ -252,7 +265,7 @@ def actuator_stage(
     return a, w, v_next
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # not inlined: it runs only with slip detection on
 def slip_speed(
     cp: np.ndarray, out: np.ndarray, mx: float, my: float, c: float, s: float, wr: float, wl: float
 ) -> float:
@@ -380,8 +393,8 @@ def controller_step_cs(
     """
     if obs[0].shape[1] == 3:  # the paper's ESO: a literal order, so its loops unroll
         _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, 3)
-    else:
-        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, obs[0].shape[1])
+    else:  # other orders: the same body compiled once and called (a second inlined copy doubled compile time)
+        _controller_sample_any(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, obs[0].shape[1])
 
 
 @njit(cache=True, inline="always")
@@ -475,3 +488,9 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     out[OUT.mc] = c
     out[OUT.ms] = s
     out[OUT.have_pose] = 1.0
+
+
+@njit(cache=True)
+def _controller_sample_any(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, n):
+    """:func:`_controller_sample` compiled as a function of its own, for observer orders other than 3."""
+    _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, n)
