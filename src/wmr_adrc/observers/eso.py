@@ -286,7 +286,10 @@ def initial_state(obs: HasOrder, position: float, velocity: float) -> np.ndarray
 
 
 # ----------------------------------------------------------------- compiled recursion
-@njit(cache=True, inline="always")
+# Compiled functions that the kernels call (LLVM inlines them, so a literal n still unrolls:
+# the paper kernel's time per sample is the same as with numba's IR inlining, which added
+# ~2 s to each kernel's first compile).
+@njit(cache=True)
 def observer_estimate(
     P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray
 ) -> None:
@@ -298,7 +301,7 @@ def observer_estimate(
     observer_estimate_n(P, q, ax, z, off, y, out, out.shape[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def observer_estimate_n(
     P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray, n: int
 ) -> None:
@@ -310,7 +313,7 @@ def observer_estimate_n(
         out[i] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def observer_update(
     Phi: np.ndarray,
     g_nu: np.ndarray,
@@ -326,7 +329,7 @@ def observer_update(
     observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, work.shape[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def observer_update_n(
     Phi: np.ndarray,
     g_nu: np.ndarray,
