@@ -3,11 +3,15 @@
 :func:`run_many` calls :func:`wmr_adrc.simulation.kernel.run_closed_loop` once per run,
 exactly as :func:`~wmr_adrc.simulation.simulate` does for one; :func:`run_packed` stacks
 built variants (:class:`~wmr_adrc.batch.variants.Variant`) into its arrays, one compiled
-call per observer order; :func:`record_run` re-runs one with its time series recorded.
+call per observer order (in two steps: :func:`pack_runs` on the GIL, :func:`run_packs`
+off it, so the local engine packs on one thread and runs on the others);
+:func:`record_run` re-runs one with its time series recorded.
 :func:`run_physics` runs a variant on the physics plant (one MuJoCo loop, also ``nogil``).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -79,15 +83,38 @@ def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
 
 def run_packed(runs: list) -> np.ndarray:
     """``runs`` = list of (Variant, controller index): run them all, return M (n, M_SIZE)."""
-    M = np.zeros((len(runs), len(K.M)))
+    return run_packs(pack_runs(runs))
+
+
+@dataclass
+class Packed:
+    """The kernel's stacked arrays of a list of runs, one group per observer order (see :func:`run_many`)."""
+
+    n: int  # runs
+    groups: list  # [(indices into the runs, run_many's arguments but M)]
+
+
+def pack_runs(runs: list) -> Packed:
+    """Stack ``runs`` (list of (Variant, controller index)) into :func:`run_many`'s arrays (Python, on the GIL)."""
+    groups = []
     orders = sorted({var.obs.order for var, _ in runs})
     for n in orders:  # one compiled batch per observer order (the arrays stack by shape)
         idx = [i for i, (var, _) in enumerate(runs) if var.obs.order == n]
-        M[idx] = _run_same_order([runs[i] for i in idx])
+        groups.append((np.array(idx, dtype=np.int64), _stack_same_order([runs[i] for i in idx])))
+    return Packed(n=len(runs), groups=groups)
+
+
+def run_packs(packed: Packed) -> np.ndarray:
+    """Run packed runs: M (n, M_SIZE). Inside :func:`run_many` the GIL is released."""
+    M = np.zeros((packed.n, len(K.M)))
+    for idx, args in packed.groups:
+        m = np.zeros((idx.size, len(K.M)))
+        run_many(*args, m)
+        M[idx] = m
     return M
 
 
-def _run_same_order(runs: list) -> np.ndarray:
+def _stack_same_order(runs: list) -> tuple:
     refs: dict = {}
     dtabs: dict = {}
     obss: dict = {}
@@ -102,7 +129,6 @@ def _run_same_order(runs: list) -> np.ndarray:
     di = {k: i for i, k in enumerate(dk)}
     oi = {k: i for i, k in enumerate(ok)}
     ni = {k: i for i, k in enumerate(nk)}
-    n = len(runs)
     SP = np.ascontiguousarray([v.sp for v, _ in runs])
     SI = np.ascontiguousarray([v.si for v, _ in runs], dtype=np.int64)
     CP = np.ascontiguousarray([v.cps[c] for v, c in runs])
@@ -121,8 +147,7 @@ def _run_same_order(runs: list) -> np.ndarray:
     NOISE = _stack([noises[k] if noises[k].shape[0] else np.zeros((1, 3)) for k in nk])
     noise_id = np.array([ni[v.noise_key] for v, _ in runs], dtype=np.int64)
     noise_rows = np.array([v.noise.shape[0] for v, _ in runs], dtype=np.int64)
-    M = np.zeros((n, len(K.M)))
-    run_many(
+    return (
         SP,
         SI,
         CP,
@@ -143,9 +168,7 @@ def _run_same_order(runs: list) -> np.ndarray:
         OGY,
         OTAU,
         obs_id,
-        M,
     )
-    return M
 
 
 def record_run(var: Variant, c: int, decimate: int) -> dict:
@@ -185,4 +208,4 @@ def run_physics(var: PhysicsVariant, controller: str, decimate: int = 0) -> tupl
     return dict(res.metrics), series
 
 
-__all__ = ["record_run", "run_many", "run_packed", "run_physics"]
+__all__ = ["Packed", "pack_runs", "record_run", "run_many", "run_packed", "run_packs", "run_physics"]

@@ -1,8 +1,8 @@
 """Where chunks run: a pool of local threads, or a ``dask.distributed`` cluster.
 
-``local`` runs chunks on a pool of threads (the kernel releases the GIL, so ``workers``
-threads use ``workers`` cores; building the next chunk overlaps the kernel of the current
-one); ``dask`` submits them to a ``dask.distributed`` scheduler (an existing cluster by
+``local`` runs the kernels of chunks on a pool of ``workers`` threads (the kernel releases
+the GIL, so they use ``workers`` cores) while the calling thread builds the next chunks
+and assembles the finished ones' rows; ``dask`` submits them to a ``dask.distributed`` scheduler (an existing cluster by
 address, or a local one started for the study). Both yield ``(chunk, table, series)`` as
 chunks finish.
 """
@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
 
-from wmr_adrc.batch.chunk import run_chunk
+from wmr_adrc.batch.chunk import build_chunk, chunk_table, run_built, run_chunk
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
@@ -52,30 +52,39 @@ def _dask_chunk(study_dict: dict, chunk: int):
 
 
 def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[int, pa.Table, dict]]:
-    """Yield (chunk, table, series) as chunks finish, on ``workers`` threads."""
-    local = threading.local()
+    """Yield (chunk, table, series) as chunks finish: the kernels on ``workers`` threads.
 
-    def job(chunk):
-        if not hasattr(local, "b"):
-            local.b = VariantBuilder(study.base, study.base_dir, study.controllers)
-        return chunk, *run_chunk(study, local.b, chunk)
-
+    This thread does all the Python work (building and packing the variants, the rows
+    tables) while the pool's threads only run kernels, off the GIL. When every worker
+    built its own chunks, two builds that met on the GIL ran one after the other and,
+    once met, the workers stayed in step (equal chunks take equal times), so they met at
+    every build: a core idled for a build's length in each round. Here the kernels never
+    wait for a build: ``workers + 1`` built chunks are kept in flight (memory stays
+    O(workers x chunk)), so a worker that finishes starts the next at once.
+    """
+    builder = VariantBuilder(study.base, study.base_dir, study.controllers)
     ex = ThreadPoolExecutor(max_workers=workers)
     try:
-        pending = set()
+        pending: dict = {}
         it = iter(todo)
-        # keep a bounded number of chunks in flight (memory stays O(workers x chunk))
-        for chunk in it:
-            pending.add(ex.submit(job, chunk))
-            if len(pending) >= 2 * workers:
-                break
+
+        def submit_next() -> bool:
+            chunk = next(it, None)
+            if chunk is None:
+                return False
+            bc = build_chunk(study, builder, chunk)
+            pending[ex.submit(run_built, study, bc)] = bc
+            return True
+
+        while len(pending) < workers + 1 and submit_next():
+            pass
         while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for f in finished:
-                yield f.result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending.add(ex.submit(job, nxt))
+                bc = pending.pop(f)
+                ran = f.result()
+                submit_next()  # the next chunk is queued before this one's rows are assembled
+                yield (bc.chunk, *chunk_table(study, bc, ran))
     finally:  # on an error or an interrupt: drop the queued chunks, finish the running ones
         ex.shutdown(wait=True, cancel_futures=True)
 
