@@ -111,6 +111,35 @@ RANDOM = {
 }
 
 
+def test_local_engine_builds_on_the_calling_thread_and_runs_kernels_on_the_pool(short, tmp_path, monkeypatch):
+    """The Python work (building, rows) stays on one thread; the pool's threads only run kernels."""
+    import threading
+
+    import wmr_adrc.batch.chunk as chunk_mod
+    from wmr_adrc.batch.variants import VariantBuilder
+
+    seen: dict = {"build": set(), "kernel": set()}
+    build, run_packs = VariantBuilder.build, chunk_mod.run_packs
+
+    def spy_build(self, overrides):
+        seen["build"].add(threading.get_ident())
+        return build(self, overrides)
+
+    def spy_run_packs(packed):
+        seen["kernel"].add(threading.get_ident())
+        return run_packs(packed)
+
+    monkeypatch.setattr(VariantBuilder, "build", spy_build)
+    monkeypatch.setattr(chunk_mod, "run_packs", spy_run_packs)
+    st = study_from_table(_study(short, RANDOM))
+    spied = run_study(st, tmp_path / "s", workers=2, figures=False).table
+    me = threading.get_ident()
+    assert seen["build"] == {me}
+    assert seen["kernel"] and me not in seen["kernel"]
+    monkeypatch.undo()
+    assert spied.equals(run_study(st, tmp_path / "p", workers=1, figures=False).table)
+
+
 def test_seed_reproducible_and_worker_independent(short, tmp_path):
     st = study_from_table(_study(short, RANDOM))
     assert st.n_variants == 12 and st.n_runs == 24 and st.n_chunks == 6
