@@ -60,6 +60,22 @@ def test_signal_value_and_rate():
     np.testing.assert_allclose(s.rate(t), 0.2 + 10.0 * np.cos(4 * t + 0.3) + 0.5 * np.cos(t), rtol=1e-14)
 
 
+@pytest.mark.parametrize(
+    ("kw", "msg"),
+    [
+        ({"offset": float("nan")}, "must be finite"),
+        ({"sinusoids": ((1.0, float("inf"), 0.0),)}, "must be finite"),
+        ({"sinusoids": ((1.0, 2.0),)}, "each sinusoid is"),
+        ({"slope": "x"}, "must be numbers"),
+        ({"sinusoids": ((1.0, None, 0.0),)}, "must be numbers"),
+    ],
+)
+def test_signal_refuses_bad_values_with_a_config_error(kw, msg):
+    with pytest.raises(ConfigError, match=f"^disturbance: .*{msg}"):
+        Signal(**kw)
+    assert Signal(offset=1, sinusoids=[(1, 2, 3)]).sinusoids == ((1.0, 2.0, 3.0),)
+
+
 @pytest.mark.parametrize("kw", [{"wheel_radius": 0.0}, {"half_track": -1.0}, {"wheel_radius": float("nan")}])
 def test_robot_params_refuse_impossible_values(kw):
     with pytest.raises(ConfigError, match="robot\\."):

@@ -11,6 +11,7 @@ the count n is an integer, exact in the float vector).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -151,12 +152,16 @@ class Signal:
     sinusoids: tuple[tuple[float, float, float], ...] = field(default_factory=tuple)
 
     def __post_init__(self):
-        vals = [self.offset, self.slope] + [x for s in self.sinusoids for x in s]
-        if not all(np.isfinite(vals)):
-            raise ConfigError("disturbance: all values must be finite")
         if any(len(s) != 3 for s in self.sinusoids):
             raise ConfigError("disturbance: each sinusoid is (amplitude, frequency, phase)")
-        object.__setattr__(self, "sinusoids", tuple(tuple(float(x) for x in s) for s in self.sinusoids))
+        try:
+            sins = tuple((float(a), float(f), float(p)) for a, f, p in self.sinusoids)
+            vals = (float(self.offset), float(self.slope), *(x for s in sins for x in s))
+        except (TypeError, ValueError):
+            raise ConfigError("disturbance: all values must be numbers") from None
+        if not all(map(math.isfinite, vals)):
+            raise ConfigError("disturbance: all values must be finite")
+        object.__setattr__(self, "sinusoids", sins)
 
     def pack(self) -> np.ndarray:
         """Packed float64 array for the compiled kernels."""
