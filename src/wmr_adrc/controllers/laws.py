@@ -122,7 +122,8 @@ def _dot(a, ax, b, n):
     return acc
 
 
-@njit(cache=True)  # not inlined: it runs only on the limited path (compile time, see actuator_stage)
+# not inlined: it runs only on the limited path (numba's inlining cost, see actuator_stage)
+@njit(cache=True)
 def command_within_limits(cp: np.ndarray, v: float, w: float) -> bool:
     """The command ``(v, w)`` and its wheel speeds (2)-(3) within the magnitude limits, exactly.
 
@@ -137,7 +138,8 @@ def command_within_limits(cp: np.ndarray, v: float, w: float) -> bool:
     return abs(wr) <= W and abs(wl) <= W and abs(v) <= cp[CP.max_v] and abs(w) <= cp[CP.max_w]
 
 
-@njit(cache=True)  # not inlined (as command_within_limits)
+# not inlined (as command_within_limits)
+@njit(cache=True)
 def step_within_limits(cp: np.ndarray, v0: float, w0: float, v1: float, w1: float) -> bool:
     """Consecutive commands ``(v0, w0) -> (v1, w1)``: each wheel speed (2)-(3) steps by at most A T, exactly."""
     r, b = cp[CP.r], cp[CP.b]
@@ -265,7 +267,8 @@ def _limited_command(
     return a, w, v_next
 
 
-@njit(cache=True)  # not inlined: it runs only with slip detection on
+# not inlined: it runs only with slip detection on
+@njit(cache=True)
 def slip_speed(
     cp: np.ndarray, out: np.ndarray, mx: float, my: float, c: float, s: float, wr: float, wl: float
 ) -> float:
