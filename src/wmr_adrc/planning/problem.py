@@ -254,10 +254,12 @@ class PlannerOptions:
     max_iter : int
         IPOPT iteration limit per solve.
     routes : int
-        Most homotopy classes (which side of each obstacle) solved, >= 1: the shortest
+        Most homotopy classes (which side of each obstacle) screened, >= 1: the shortest
         route of each class on the first-guess grid, in order of length, skipping a class
-        whose length alone (``J >= L^2 / T``) cannot beat the best verified cost so far.
-        The cheapest verified solution is returned. 1: only the first guess's class.
+        whose estimate (length and turning of its route) cannot beat the best screening
+        cost; each screened class is solved once on a coarser collocation, and the
+        promising ones are refined and verified. The cheapest verified solution is
+        returned. 1: only the first guess's class.
     obstacles_per_point : int
         How many obstacles (the nearest to the current path) are constrained at each
         collocation point, >= 1. Keeps the NLP small with many obstacles; the dense

@@ -54,11 +54,15 @@ class PlanReport:
     message : str
     routes : list of dict
         The route classes tried, in order: ``class`` (crossing-parity signature),
-        ``guess``, ``length`` [m] of its grid route, ``bound`` (``(0.9 length)^2 / T``),
-        ``status`` (``"solved"``, ``"unverified"``, ``"failed"``, ``"infeasible"`` or
-        ``"skipped (length bound)"``), and for solved ones ``cost``, ``rounds`` and
-        ``sides`` (``{obstacle: "left" | "right"}``: which side the path goes round). The
-        result is the cheapest solved one; ``rounds`` and ``iterations`` above are totals.
+        ``guess``, ``length`` [m] of its grid route, ``bound`` (the estimate
+        ``(0.9 L)^2 / T + turn_weight (0.5 Theta)^2 / T`` of its route), ``status``
+        (``"solved"``, ``"unverified"``, ``"failed"``, ``"infeasible"``, ``"not refined"``
+        (its screening cost, less the margin, could not beat the best verified cost) or
+        ``"skipped (estimate)"``), ``first_cost`` (its screening solve's cost, on the
+        coarser collocation; None when there was a single class and no screening), and
+        for descended ones ``cost``, ``rounds`` and ``sides`` (``{obstacle: "left" |
+        "right"}``: which side the path goes round). The result is the cheapest solved
+        one; ``rounds`` and ``iterations`` above are totals (screening solves included).
     """
 
     status: str = "not run"
