@@ -27,7 +27,7 @@ from wmr_adrc.planning.report import PlanReport
 from wmr_adrc.planning.verify import dense_check, spline_cost
 from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
 
-__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "SCREEN_START_PENETRATION", "START_ROUNDS", "plan"]
+__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "SCREEN_MAX_ITER", "SCREEN_START_PENETRATION", "START_ROUNDS", "plan"]
 
 #: Collocation points per knot interval of a route class's screening solve (fewer than the
 #: default 8: a smaller NLP, 0.5 instead of 0.9 ms of IPOPT's own work per iteration).
@@ -36,6 +36,11 @@ SCREEN_COLLOCATION = 4
 #: least the best verified cost (screening costs of the coarser collocation differed from
 #: the full ones by -0.8 % to +0.2 % on the paper problem's classes).
 SCREEN_MARGIN = 0.02
+#: IPOPT iteration limit of a coarse screening solve (the paper classes take 19-40); a class
+#: whose coarse screening fails is screened again on the full collocation. (A random
+#: 4-obstacle problem's best class failed its coarse screening after 300 iterations and
+#: was dropped.)
+SCREEN_MAX_ITER = 100
 #: A screening solution that cuts more than this [m] into an inflated obstacle (between the
 #: coarse points) has a cost too low to rank its class: the class is screened again on the
 #: full collocation and ranked again, and descends from its guess. (A random 6-obstacle
@@ -210,20 +215,21 @@ def plan(
     # skipping a class whose estimate (J >= L^2 / T + turn_weight Theta^2 / T, with L and
     # Theta of its grid route shrunk for the guard band) cannot beat the best screening
     # cost; then the full descent (full collocation, refinement and verification) of the
-    # classes in order of screening cost, each from its screening solution (one that cuts
-    # into an obstacle is screened again on the full collocation and ranked again, then
-    # descends from its guess; so does one whose descent from its screening solution
-    # fails), until the next screening cost, less SCREEN_MARGIN, cannot beat the best
-    # verified cost
+    # classes in order of screening cost, each from its screening solution (one whose
+    # coarse screening failed or cuts into an obstacle is screened again on the full
+    # collocation and ranked again, then descends from its guess; so does one whose
+    # descent from its screening solution fails), until the next screening cost, less
+    # SCREEN_MARGIN, cannot beat the best verified cost
     best, first_fail, tried = None, None, []
     runs: list[_Descent] = []
     screened: list = []
+    coarse = options
     if len(cands) == 1:  # nothing to choose between: the full descent at once
         screened.append((_entry(problem, options, cands[0]), None, cands[0]))
     else:
-        coarse = options
         if options.collocation_per_interval > SCREEN_COLLOCATION:
-            coarse = replace(options, collocation_per_interval=SCREEN_COLLOCATION)
+            most = min(options.max_iter, SCREEN_MAX_ITER)
+            coarse = replace(options, collocation_per_interval=SCREEN_COLLOCATION, max_iter=most)
         for cand in cands:
             entry = _entry(problem, options, cand)
             bound = entry["bound"]
@@ -258,6 +264,12 @@ def plan(
                     heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
                     continue
                 start = scr.start
+        elif scr is not None and not rescreened and coarse is not options:
+            # its coarse screening solve failed: screened again on the full collocation
+            scr = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
+            runs.append(scr)
+            heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
+            continue
         elif scr is not None and best is not None:  # its screening solve failed, another class is verified
             tried.append({**entry, "status": scr.status, "message": scr.message})
             continue
