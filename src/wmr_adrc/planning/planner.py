@@ -27,7 +27,7 @@ from wmr_adrc.planning.report import PlanReport
 from wmr_adrc.planning.verify import dense_check, spline_cost
 from wmr_adrc.trajectories.bspline import BSplineReference, clamped_knots
 
-__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "SCREEN_MAX_ITER", "SCREEN_START_PENETRATION", "START_ROUNDS", "plan"]
+__all__ = ["SCREEN_COLLOCATION", "SCREEN_MARGIN", "SCREEN_START_PENETRATION", "START_ROUNDS", "plan"]
 
 #: Collocation points per knot interval of a route class's screening solve (fewer than the
 #: default 8: a smaller NLP, 0.5 instead of 0.9 ms of IPOPT's own work per iteration).
@@ -36,11 +36,6 @@ SCREEN_COLLOCATION = 4
 #: least the best verified cost (screening costs of the coarser collocation differed from
 #: the full ones by -0.8 % to +0.2 % on the paper problem's classes).
 SCREEN_MARGIN = 0.02
-#: IPOPT iteration limit of a coarse screening solve (the paper classes take 19-40); a class
-#: whose coarse screening fails is screened again on the full collocation. (A random
-#: 4-obstacle problem's best class failed its coarse screening after 300 iterations and
-#: was dropped.)
-SCREEN_MAX_ITER = 100
 #: A screening solution that cuts more than this [m] into an inflated obstacle (between the
 #: coarse points) has a cost too low to rank its class: the class is screened again on the
 #: full collocation and ranked again, and descends from its guess. (A random 6-obstacle
@@ -228,8 +223,7 @@ def plan(
         screened.append((_entry(problem, options, cands[0]), None, cands[0]))
     else:
         if options.collocation_per_interval > SCREEN_COLLOCATION:
-            most = min(options.max_iter, SCREEN_MAX_ITER)
-            coarse = replace(options, collocation_per_interval=SCREEN_COLLOCATION, max_iter=most)
+            coarse = replace(options, collocation_per_interval=SCREEN_COLLOCATION)
         for cand in cands:
             entry = _entry(problem, options, cand)
             bound = entry["bound"]
@@ -265,7 +259,9 @@ def plan(
                     continue
                 start = scr.start
         elif scr is not None and not rescreened and coarse is not options:
-            # its coarse screening solve failed: screened again on the full collocation
+            # its coarse screening solve failed: screened again on the full collocation (a
+            # random 4-obstacle problem's best class failed it after 300 iterations; capping
+            # them at 100 lost another problem's best class, which needed more)
             scr = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
             runs.append(scr)
             heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
