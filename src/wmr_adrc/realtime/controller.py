@@ -329,8 +329,8 @@ class RealtimeController:
         """
         try:
             mx, my, mth = as_pose(measured_pose)
-            tf = as_real(t)
-            wr, wl = as_wheel_speeds(wheel_speeds)
+            tf = t if type(t) is float else as_real(t)  # a float passes as it is (as_real's fast path, inlined)
+            wr, wl = (math.nan, math.nan) if wheel_speeds is None else as_wheel_speeds(wheel_speeds)
         except (TypeError, ValueError, OverflowError) as exc:
             return self._bad_format(t, exc)
         r = rt_update(self._buf, self._table, tf, mx, my, mth, wr, wl)

@@ -70,6 +70,10 @@ def as_pose(p: Any) -> tuple[float, float, float]:
     Refused: strings and bytes (a sequence of characters or small integers), mappings
     and sets (unordered: which element is x?), arrays of any other shape.
     """
+    if type(p) is tuple and len(p) == 3:  # the common case, a tuple of floats, without the checks' calls
+        x, y, th = p
+        if type(x) is float and type(y) is float and type(th) is float:
+            return x, y, th
     _check_sequence(p, 3, "(x, y, theta)", "")
     x, y, th = p
     return as_real(x), as_real(y), as_real(th)
