@@ -242,6 +242,13 @@ def plan(
 
     queue = [(screen_cost(scr), i, False, entry, scr, cand) for i, (entry, scr, cand) in enumerate(screened)]
     heapq.heapify(queue)
+
+    def rescreen(i, entry, cand) -> None:
+        """Screen a class again on the full collocation (from its guess) and rank it again."""
+        scr = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
+        runs.append(scr)
+        heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
+
     while queue:
         _, i, rescreened, entry, scr, cand = heapq.heappop(queue)
         start = None
@@ -251,20 +258,15 @@ def plan(
                 continue
             if not rescreened:
                 if _penetration(problem, options, knots_t, scr.start[0]) > SCREEN_START_PENETRATION:
-                    # cutting into an obstacle between the coarse points, its cost is too low to
-                    # rank it: screened again on the full collocation (from its guess), and ranked again
-                    scr = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
-                    runs.append(scr)
-                    heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
+                    # cutting into an obstacle between the coarse points, its cost is too low to rank it
+                    rescreen(i, entry, cand)
                     continue
                 start = scr.start
         elif scr is not None and not rescreened and coarse is not options:
             # its coarse screening solve failed: screened again on the full collocation (a
             # random 4-obstacle problem's best class failed it after 300 iterations; capping
             # them at 100 lost another problem's best class, which needed more)
-            scr = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, 1, screen=True)
-            runs.append(scr)
-            heapq.heappush(queue, (screen_cost(scr), i, True, entry, scr, cand))
+            rescreen(i, entry, cand)
             continue
         elif scr is not None and best is not None:  # its screening solve failed, another class is verified
             tried.append({**entry, "status": scr.status, "message": scr.message})
