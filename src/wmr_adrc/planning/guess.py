@@ -24,6 +24,7 @@ __all__ = [
     "class_routes",
     "collides",
     "crossings",
+    "end_turns",
     "gap_midlines",
     "grid_path",
     "initial_guess",
@@ -33,6 +34,7 @@ __all__ = [
     "route_guess",
     "sides",
     "signature",
+    "turn_arc",
 ]
 
 
@@ -230,6 +232,8 @@ class Candidate:
     length: float = float("nan")
     poly: np.ndarray | None = None  # the route (m, 2) it follows
     tight: bool = False  # the route runs through a pinch (:func:`pinch_pairs`)
+    turns: tuple = ("", "")  # "left"/"right": the arc the route turns along at its start/goal (end_turns)
+    base: np.ndarray | None = None  # with ``turns``: the class's route before the arcs replaced its ends
 
 
 def _speeds(problem: PlanningProblem, length: float) -> tuple[float, float]:
@@ -312,11 +316,96 @@ def candidate_guesses(
         if sig in seen:
             continue
         seen.add(sig)
-        cr, r0, r1 = route_guess(problem, options, knots, full)
-        out.append(Candidate(cr, r0, r1, "grid", sig, length, full))
+        turned = end_turns(problem, options, full, int(ends_ok))
+        if turned is not None and signature(problem, turned[1], rays) == sig:  # the turns keep the class
+            turns, route, base = turned[0], turned[1], full
+        else:
+            turns, route, base = ("", ""), full, None
+        cr, r0, r1 = route_guess(problem, options, knots, route)
+        out.append(Candidate(cr, r0, r1, "grid", sig, length, route, turns=turns, base=base))
     if not out:
         out.append(Candidate(c, s0, s1, "hermite (no grid path)", 0, L))
     return _mark_pinched(problem, out)
+
+
+#: A route whose direction at an end differs from the boundary heading by more than this
+#: [rad] turns there along an arc instead of reversing at its lead point (a random
+#: problem's goal was reached heading 180 deg away from the routes' direction; from the
+#: reversing guesses IPOPT stopped after 300 iterations or fell into the costlier turn, and
+#: the planner returned 1.109 x the best of a multi-start).
+SHARP_TURN = math.radians(135.0)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def turn_arc(problem: PlanningProblem, a: np.ndarray, theta: float, target: np.ndarray, d: int, radius: float):
+    """A turn from pose ``(a, theta)`` in direction ``d`` (+1 left, -1 right) until heading for ``target``.
+
+    Points (m, 2) of a circular arc leaving ``a`` along ``theta``, of the largest radius
+    in ``radius * 0.7^j`` (>= 0.1 m) that keeps the clearance (+1 cm) and the room, ending
+    where its tangent points at ``target``; None if there is no such arc.
+    """
+    u = np.array([math.cos(theta), math.sin(theta)])
+    nrm = d * np.array([-u[1], u[0]])
+    R = radius
+    while R >= 0.1 - 1e-12:
+        c = a + R * nrm
+        D = float(np.hypot(*(target - c)))
+        if D > 1.05 * R:
+            beta = math.atan2(target[1] - c[1], target[0] - c[0])
+            phi0 = math.atan2(a[1] - c[1], a[0] - c[0])
+            phit = beta - d * math.acos(R / D)  # where the tangent (d-rotated radius) points at the target
+            sweep = (d * (phit - phi0)) % (2.0 * math.pi)
+            s = phi0 + d * np.linspace(0.0, sweep, max(3, int(sweep * R / 0.05) + 2))
+            arc = c + R * np.stack([np.cos(s), np.sin(s)], axis=1)
+            if not np.any(collides(problem, arc[1:, 0], arc[1:, 1], 0.01)):
+                return arc
+        R *= 0.7
+    return None
+
+
+def end_turns(problem: PlanningProblem, options: PlannerOptions, full: np.ndarray, lead: int):
+    """A route (m, 2) that turns along arcs at its sharp ends: ``((start turn, goal turn), route)`` or None.
+
+    An end is sharp when the route's direction there (from the end to the first vertex
+    past the ``lead`` lead points and 0.5 m away) differs from the boundary heading by
+    more than :data:`SHARP_TURN`: the route would reverse at its lead point (a cusp, in
+    the spline fitted to it). Its first leg is replaced by a :func:`turn_arc` the short
+    way round (radius ``sqrt(turn_weight)`` within 0.3..1 m, shrunk to fit). A turn is
+    ``"left"``, ``"right"``, or ``""`` where the end was kept; None when no end is sharp
+    (or no arc fits).
+    """
+    if len(full) < 2 + 2 * lead:
+        return None
+    radius = min(max(math.sqrt(options.turn_weight), 0.3), 1.0)
+    a, b = full[0], full[-1]
+    th0, th1 = problem.start[2], problem.goal[2]
+    # the vertices the turns head for: the first past the lead point at least 0.5 m away
+    # (a raw grid route's next node is a few cm away), the vertices before them dropped
+    far_a = np.flatnonzero(np.hypot(*(full - a).T) >= 0.5)
+    far_b = np.flatnonzero(np.hypot(*(full - b).T) >= 0.5)
+    ia = int(max(far_a[0], 1 + lead)) if far_a.size else len(full)
+    ib = int(min(far_b[-1], len(full) - 2 - lead)) if far_b.size else -1
+    if ia > ib:
+        return None
+    ta, tb = full[ia], full[ib]
+    names, first, last = ["", ""], full[:ia], full[ib + 1 :]
+    turn0 = _wrap(math.atan2(ta[1] - a[1], ta[0] - a[0]) - th0)
+    if abs(turn0) > SHARP_TURN:
+        arc = turn_arc(problem, a, th0, ta, 1 if turn0 > 0 else -1, radius)
+        if arc is not None:
+            names[0], first = "left" if turn0 > 0 else "right", arc
+    turn1 = _wrap(th1 - math.atan2(b[1] - tb[1], b[0] - tb[0]))
+    if abs(turn1) > SHARP_TURN:
+        # backwards from the goal, heading theta + pi: a left turn forwards is a right one backwards
+        arc = turn_arc(problem, b, th1 + math.pi, tb, -1 if turn1 > 0 else 1, radius)
+        if arc is not None:
+            names[1], last = "left" if turn1 > 0 else "right", arc[::-1]
+    if not any(names):
+        return None
+    return (names[0], names[1]), np.vstack([first, full[ia : ib + 1], last])
 
 
 def _mark_pinched(problem: PlanningProblem, cands: list) -> list:

@@ -353,22 +353,30 @@ def _penetration(problem: PlanningProblem, options: PlannerOptions, knots_t: np.
 def _entry(problem: PlanningProblem, options: PlannerOptions, cand) -> dict:
     """The report's entry of a route class: its signature, guess, route length and estimate."""
     bound = _estimate(problem, options, cand)
-    return {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
+    entry = {"class": cand.signature, "guess": cand.guess, "length": cand.length, "bound": bound}
+    if any(cand.turns):
+        entry["turns"] = list(cand.turns)
+    return entry
 
 
 def _estimate(problem: PlanningProblem, options: PlannerOptions, cand) -> float:
     """Estimate from below of the cost of a route class: ``(0.9 L)^2 / T + turn_weight (0.5 Theta)^2 / T``.
 
     By Cauchy-Schwarz ``int v^2 dt >= L^2 / T`` and ``int w^2 dt >= Theta^2 / T`` for a path
-    of length L and total absolute turning Theta; L and Theta are those of the class's
-    grid route (heading changes at its corners, from the start heading, to the goal
-    heading), shrunk by 10 % and 50 % because that route is a guarded polyline.
+    of length L and total absolute turning Theta; L is the length of the class's grid
+    route (before end turns replaced its ends) and Theta the turning of the guess's route
+    (heading changes at its corners and along its end turns, from the start heading, to
+    the goal heading), shrunk by 10 % and 50 % because that route is a guarded polyline.
     """
     if cand.poly is None or len(cand.poly) < 2 or options.cost != "energy":
         return 0.0
     d = np.diff(cand.poly, axis=0)
     d = d[np.hypot(d[:, 0], d[:, 1]) > 1e-9]
     length = float(np.sum(np.hypot(d[:, 0], d[:, 1])))
+    if getattr(cand, "base", None) is not None:
+        # the route before its end turns (guess.end_turns): their arcs make it longer, which a
+        # tighter turn of the same class need not be
+        length = float(np.sum(np.linalg.norm(np.diff(cand.base, axis=0), axis=1)))
     ang = np.concatenate([[problem.start[2]], np.arctan2(d[:, 1], d[:, 0]), [problem.goal[2]]])
     turn = float(np.sum(np.abs((np.diff(ang) + np.pi) % (2 * np.pi) - np.pi)))
     T = problem.duration

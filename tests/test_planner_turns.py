@@ -1,0 +1,93 @@
+"""Route guesses that turn along an arc at an end the route leaves or reaches reversed (issue 12).
+
+Stress problem 4 of ``stress_planner.py --n 8 --starts 8 --seed 2``: the goal, 0.5 m from
+two walls, is to be reached heading about 180 deg away from the direction the routes come
+from. The best path (cost 22.15, found by descents from random routes) turns right there,
+over the top; the planner's guesses reversed at the goal's lead point (a cusp), their
+descents fell into the left turn or stopped after 300 IPOPT iterations, and it returned
+24.56 (1.109 x the best). Now such an end is guessed along an arc, the short way round.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wmr_adrc.planning import CircleObstacle, PlannerOptions, PlanningProblem, RectangleObstacle, Room, plan
+from wmr_adrc.planning.guess import SHARP_TURN, collides, end_turns, turn_arc
+from wmr_adrc.planning.verify import spline_cost
+
+REVERSED = PlanningProblem(
+    start=(-2.964, -0.173, -2.589),
+    goal=(2.426, 6.783, -2.194),
+    duration=8.536,
+    start_speed=0.3,
+    room=Room(-3.464, 2.926, -0.673, 7.283),
+    obstacles=(
+        RectangleObstacle(0.885, 1.564, 1.544, 2.092, name="r0"),
+        CircleObstacle((-2.177, 1.332), 0.343, name="c1"),
+    ),
+    clearance=0.2,
+)
+
+
+@pytest.mark.parametrize("d", [1, -1])
+def test_turn_arc_leaves_along_the_heading_and_heads_for_the_target(d):
+    problem = PlanningProblem(start=(1.0, 1.0, 0.0), goal=(5.0, 4.0, 0.0), duration=10.0, room=Room(0, 6, 0, 5))
+    a, theta, target = np.array([3.0, 2.5]), math.radians(30.0), np.array([0.5, 2.0])
+    arc = turn_arc(problem, a, theta, target, d, 1.0)
+    assert arc is not None
+    np.testing.assert_allclose(arc[0], a, atol=1e-12)
+    first = (arc[1] - arc[0]) / np.linalg.norm(arc[1] - arc[0])  # a chord: within half its angle of the tangent
+    assert first @ [math.cos(theta), math.sin(theta)] > math.cos(0.2)
+    seg = np.diff(arc, axis=0)
+    turning = seg[:-1, 0] * seg[1:, 1] - seg[:-1, 1] * seg[1:, 0]
+    assert np.all(d * turning > 0)  # turns one way only, the one asked for
+    exit_dir = seg[-1] / np.linalg.norm(seg[-1])
+    to_target = (target - arc[-1]) / np.linalg.norm(target - arc[-1])
+    assert exit_dir @ to_target > math.cos(0.2)
+    radius = np.linalg.norm(arc - arc.mean(0), axis=1)  # not exact (an arc's mean is not its centre): spread
+    assert radius.max() <= 2.0 + 1e-9
+    assert problem.room.violation(arc[:, 0], arc[:, 1]).max() <= 0.0
+
+
+def test_turn_arc_shrinks_to_fit_and_gives_up_when_nothing_fits():
+    wall = PlanningProblem(start=(0.5, 0.5, 0.0), goal=(3.0, 3.0, 0.0), duration=10.0, room=Room(0, 4, 0, 4))
+    a = np.array([0.5, 0.5])
+    arc = turn_arc(wall, a, math.radians(225.0), np.array([3.0, 3.0]), -1, 1.0)  # heading into the corner
+    assert arc is not None
+    assert wall.room.violation(arc[:, 0], arc[:, 1]).max() <= 0.0
+    assert np.ptp(arc, axis=0).max() < 1.0  # a radius of 1 m does not fit 0.5 m from the walls
+    tight = PlanningProblem(start=(0.05, 0.05, 0.0), goal=(3.0, 3.0, 0.0), duration=10.0, room=Room(0, 4, 0, 4))
+    assert turn_arc(tight, np.array([0.05, 0.05]), math.radians(225.0), np.array([3.0, 3.0]), -1, 1.0) is None
+
+
+@pytest.fixture(scope="module")
+def reversed_plan():
+    return plan(REVERSED)
+
+
+def test_a_reversed_end_turns_along_an_arc_the_short_way(reversed_plan):
+    (x0, y0, _), (x1, y1, th1) = REVERSED.start, REVERSED.goal
+    turn = (th1 - math.atan2(y1 - y0, x1 - x0) + math.pi) % (2 * math.pi) - math.pi
+    assert abs(turn) > SHARP_TURN  # the straight approach arrives reversed
+    route = np.array([REVERSED.start[:2], [-3.2, 1.0], [0.5, 6.0], REVERSED.goal[:2]])
+    names, turned = end_turns(REVERSED, PlannerOptions(), route, 0)
+    assert names == ("", "right")  # the short way round: turn < 0, clockwise
+    np.testing.assert_allclose(turned[[0, -1]], route[[0, -1]], atol=1e-12)
+    arrive = turned[-1] - turned[-2]
+    assert arrive @ [math.cos(th1), math.sin(th1)] > 0.99 * np.linalg.norm(arrive)  # along the goal heading
+    assert not collides(REVERSED, turned[:, 0], turned[:, 1], 0.0).any()
+    rep = reversed_plan.report
+    assert rep.cost == min(r["cost"] for r in rep.routes if r["status"] == "solved")
+    assert spline_cost(reversed_plan) == pytest.approx(rep.cost, rel=1e-12)
+
+
+def test_reversed_goal_matches_multistart(reversed_plan):
+    """Within 1 % of descents from routes of our choosing (24.56 before); the other turn costs > 4 % more."""
+    over_top = plan(REVERSED, via=[(-1.503, 5.875)]).report.cost  # left of c1, then over the top: a right turn
+    right_side = plan(REVERSED, via=[(-1.693, 2.661)]).report.cost  # left of c1, then up the right wall: left
+    assert right_side > 1.04 * over_top
+    assert reversed_plan.report.cost <= 1.01 * min(over_top, right_side)
