@@ -55,7 +55,9 @@ class PlanReport:
     routes : list of dict
         The route classes tried, in order: ``class`` (crossing-parity signature),
         ``guess``, ``length`` [m] of its grid route, ``bound`` (the estimate
-        ``(0.9 L)^2 / T + turn_weight (0.5 Theta)^2 / T`` of its route), ``status``
+        ``(0.9 L)^2 / T + turn_weight (0.5 Theta)^2 / T`` of its route), ``turns``
+        (only for a route whose guess turns along an arc at a reversed end:
+        ``[start, goal]``, each ``"left"``, ``"right"`` or ``""``), ``status``
         (``"solved"``, ``"unverified"``, ``"failed"``, ``"infeasible"``, ``"not refined"``
         (its screening cost, less the margin, could not beat the best verified cost) or
         ``"skipped (estimate)"``), ``first_cost`` (its screening solve's cost, on the
