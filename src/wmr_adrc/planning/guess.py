@@ -340,7 +340,9 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def turn_arc(problem: PlanningProblem, a: np.ndarray, theta: float, target: np.ndarray, d: int, radius: float):
+def turn_arc(
+    problem: PlanningProblem, a: np.ndarray, theta: float, target: np.ndarray, d: int, radius: float
+) -> np.ndarray | None:
     """A turn from pose ``(a, theta)`` in direction ``d`` (+1 left, -1 right) until heading for ``target``.
 
     Points (m, 2) of a circular arc leaving ``a`` along ``theta``, of the largest radius
@@ -366,7 +368,9 @@ def turn_arc(problem: PlanningProblem, a: np.ndarray, theta: float, target: np.n
     return None
 
 
-def end_turns(problem: PlanningProblem, options: PlannerOptions, full: np.ndarray, lead: int):
+def end_turns(
+    problem: PlanningProblem, options: PlannerOptions, full: np.ndarray, lead: int
+) -> tuple[tuple[str, str], np.ndarray] | None:
     """A route (m, 2) that turns along arcs at its sharp ends: ``((start turn, goal turn), route)`` or None.
 
     An end is sharp when the route's direction there (from the end to the first vertex
