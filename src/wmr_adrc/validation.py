@@ -41,9 +41,12 @@ def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False
 
     Raises :class:`~wmr_adrc.errors.ConfigError` naming ``key``: ``gains.v_min: must be > 0, got 0``.
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if type(value) is float:  # the common case, without the slower abstract-class check below
+        x = value
+    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(f"{key}: must be a number, got {value!r}")
-    x = float(value)
+    else:
+        x = float(value)
     if not math.isfinite(x):
         raise ConfigError(f"{key}: must be finite, got {value!r}")
     if positive and x <= 0:

@@ -39,24 +39,28 @@ def parse_key(key: str) -> tuple:
     return tuple(out)
 
 
-def set_key(d: dict, path: tuple, value: Any, key: str = "") -> dict:
-    """A copy of ``d`` with ``value`` at ``path``; only the tables and lists on the path are copied."""
-    head = path[0]
-    if isinstance(head, int):
-        if not isinstance(d, list) or head >= len(d):
-            raise ConfigError(f"{key}: index {head} out of range (the scenario's value is {d!r})")
-        out = list(d)
-    else:
-        if not isinstance(d, dict):
+def _set_in(d: Any, fresh: set, path: tuple, value: Any, key: str) -> None:
+    """Set ``value`` at ``path`` below ``d`` (a container made in this call), copying each
+    container on the way the first time it is written: ``fresh`` holds the ids of those
+    already copied, so many keys under one table copy it once."""
+    last = len(path) - 1
+    for i, head in enumerate(path):
+        if isinstance(head, int):
+            if not isinstance(d, list) or head >= len(d):
+                raise ConfigError(f"{key}: index {head} out of range (the scenario's value is {d!r})")
+        elif not isinstance(d, dict):
             raise ConfigError(f"{key}: {head!r} is not inside a table (the scenario's value is {d!r})")
-        out = dict(d)
-    if len(path) == 1:
-        out[head] = value
-        return out
-    if isinstance(head, str) and head not in out:
-        out[head] = {}
-    out[head] = set_key(out[head], path[1:], value, key)
-    return out
+        if i == last:
+            d[head] = value
+            return
+        if isinstance(head, str) and head not in d:
+            d[head] = {}
+            fresh.add(id(d[head]))
+        child = d[head]
+        if id(child) not in fresh and isinstance(child, dict | list):
+            child = d[head] = dict(child) if isinstance(child, dict) else list(child)
+            fresh.add(id(child))
+        d = child
 
 
 #: the keys whose change needs the reference rebuilt
@@ -90,9 +94,12 @@ def base_scenario(base: dict, base_dir: str | Path, scenario: Scenario | None = 
 
 def apply_overrides(base: dict, overrides: dict) -> dict:
     """``base`` with every ``{dotted key: value}`` of ``overrides`` set."""
-    d = base
+    if not overrides:
+        return base
+    d = dict(base)
+    fresh = {id(d)}
     for key, value in overrides.items():
-        d = set_key(d, parse_key(key), value, key)
+        _set_in(d, fresh, parse_key(key), value, key)
     return d
 
 
@@ -102,6 +109,5 @@ __all__ = [
     "apply_overrides",
     "base_scenario",
     "parse_key",
-    "set_key",
     "touches_reference",
 ]

@@ -152,16 +152,21 @@ class Signal:
     sinusoids: tuple[tuple[float, float, float], ...] = field(default_factory=tuple)
 
     def __post_init__(self):
-        if any(len(s) != 3 for s in self.sinusoids):
-            raise ConfigError("disturbance: each sinusoid is (amplitude, frequency, phase)")
+        vals = [self.offset, self.slope]
         try:
-            sins = tuple((float(a), float(f), float(p)) for a, f, p in self.sinusoids)
-            vals = (float(self.offset), float(self.slope), *(x for s in sins for x in s))
+            for s in self.sinusoids:
+                if len(s) != 3:
+                    break
+                vals += s
+            else:
+                vals = list(map(float, vals))
         except (TypeError, ValueError):
             raise ConfigError("disturbance: all values must be numbers") from None
+        if len(vals) != 2 + 3 * len(self.sinusoids):
+            raise ConfigError("disturbance: each sinusoid is (amplitude, frequency, phase)")
         if not all(map(math.isfinite, vals)):
             raise ConfigError("disturbance: all values must be finite")
-        object.__setattr__(self, "sinusoids", sins)
+        object.__setattr__(self, "sinusoids", tuple(zip(vals[2::3], vals[3::3], vals[4::3])))
 
     def pack(self) -> np.ndarray:
         """Packed float64 array for the compiled kernels."""

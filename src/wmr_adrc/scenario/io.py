@@ -97,7 +97,7 @@ def scenario_from_dict(
             raise ConfigError("reference: missing (a [reference] table with kind = polynomial, hermite or optimal)")
         duration = number("duration", d.get("duration", 10.0), positive=True)
         reference = build_reference(ref_table, duration, base_dir, kw.get("robot"))
-    return Scenario(**kw, reference=reference, base_dir=Path(base_dir))
+    return Scenario(**kw, reference=reference, base_dir=base_dir if isinstance(base_dir, Path) else Path(base_dir))
 
 
 def builtin_path(name: str) -> Path:

@@ -46,6 +46,14 @@ def check_observer(observer: Observer, bandwidth: float, sample_time: float) -> 
     observer_for(observer, bandwidth, sample_time)  # refuses euler where w_o T >= 2
 
 
+def check_controller(reference: Any, sample_time: float, gains: Gains, observer: Observer, actuator: Actuator) -> None:
+    """The cross-field checks of :class:`ControllerSettings` (a :class:`Scenario` runs them too)."""
+    check_reference(reference)
+    check_observer(observer, gains.observer_bandwidth, sample_time)
+    if observer.hold_on_slip and actuator.slip_threshold is None:
+        raise ConfigError("observer.hold_on_slip: needs actuator.slip_threshold (the slip detection it acts on)")
+
+
 @settings("")
 class ControllerSettings:
     """What a tracking controller knows: the robot, its period, its tuning and the reference.
@@ -70,10 +78,7 @@ class ControllerSettings:
     actuator: Actuator = field(default_factory=Actuator)
 
     def __post_init__(self):
-        check_reference(self.reference)
-        check_observer(self.observer, self.gains.observer_bandwidth, self.sample_time)
-        if self.observer.hold_on_slip and self.actuator.slip_threshold is None:
-            raise ConfigError("observer.hold_on_slip: needs actuator.slip_threshold (the slip detection it acts on)")
+        check_controller(self.reference, self.sample_time, self.gains, self.observer, self.actuator)
 
     @property
     def period(self) -> float:
@@ -187,18 +192,9 @@ class Scenario:
                 f"reference.duration: the reference ends at {ref.duration:g} s, before the "
                 f"scenario's duration = {self.duration:g} s"
             )
-        object.__setattr__(
-            self,
-            "_controller_settings",
-            ControllerSettings(
-                reference=ref,
-                robot=self.robot,
-                sample_time=T,
-                gains=self.gains,
-                observer=self.observer,
-                actuator=self.actuator,
-            ),
-        )
+        # ControllerSettings' checks now; the object itself when first asked for (a batch
+        # variant, validated like any scenario, never needs it)
+        check_controller(ref, T, self.gains, self.observer, self.actuator)
 
     # ---- derived
     @property
@@ -219,7 +215,18 @@ class Scenario:
     @property
     def controller_settings(self) -> ControllerSettings:
         """The part of the scenario a controller knows (what :class:`~wmr_adrc.RealtimeController` reads)."""
-        return self._controller_settings  # type: ignore[attr-defined]
+        cs = self.__dict__.get("_controller_settings")
+        if cs is None:  # built once (threads may race: both build the same, equal, object)
+            cs = ControllerSettings(
+                reference=self.reference,
+                robot=self.robot,
+                sample_time=self.period,
+                gains=self.gains,
+                observer=self.observer,
+                actuator=self.actuator,
+            )
+            object.__setattr__(self, "_controller_settings", cs)
+        return cs
 
     @property
     def world(self) -> World:
@@ -248,25 +255,28 @@ class Scenario:
 def signal_from_config(key: str, d: dict) -> Signal:
     """A ``[disturbance.x]`` table: ``offset``, ``slope``, ``amplitude``/``frequency``/``phase`` (numbers or lists)."""
     d = table(key, d)
-    check_keys(key, d, ("offset", "slope", "amplitude", "frequency", "phase"))
+    check_keys(key, d, _SIGNAL_KEYS)
     offset = number(f"{key}.offset", d.get("offset", 0.0))
     slope = number(f"{key}.slope", d.get("slope", 0.0))
-    parts = {}
-    for k in ("amplitude", "frequency", "phase"):
+    parts = []
+    for k in _SINUSOID_KEYS:
         v = d.get(k, 0.0)
-        parts[k] = (
-            [number(f"{key}.{k}[{i}]", x) for i, x in enumerate(v)]
-            if isinstance(v, list)
-            else [number(f"{key}.{k}", v)]
-        )
-    n = max(len(p) for p in parts.values())
-    for k, p in parts.items():
-        if len(p) == 1 and n > 1:
-            parts[k] = p * n
+        if isinstance(v, list):
+            parts.append([number(f"{key}.{k}[{i}]", x) for i, x in enumerate(v)])
+        else:
+            parts.append([number(f"{key}.{k}", v)])
+    n = max(map(len, parts))
+    for j, p in enumerate(parts):
+        if len(p) == 1 and n > 1:  # a lone number goes with every element of the other lists
+            parts[j] = p * n
         elif len(p) != n:
-            raise ConfigError(f"{key}.{k}: has {len(p)} values, the other sinusoid lists have {n}")
-    sins = tuple((a, f, ph) for a, f, ph in zip(parts["amplitude"], parts["frequency"], parts["phase"]) if a != 0.0)
+            raise ConfigError(f"{key}.{_SINUSOID_KEYS[j]}: has {len(p)} values, the other sinusoid lists have {n}")
+    sins = tuple(s for s in zip(*parts) if s[0] != 0.0)
     return Signal(offset=offset, slope=slope, sinusoids=sins)
+
+
+_SINUSOID_KEYS = ("amplitude", "frequency", "phase")
+_SIGNAL_KEYS = ("offset", "slope", *_SINUSOID_KEYS)
 
 
 def signal_to_config(s: Signal) -> dict:
