@@ -115,22 +115,22 @@ def test_local_engine_builds_on_the_calling_thread_and_runs_kernels_on_the_pool(
     """The Python work (building, rows) stays on one thread; the pool's threads only run kernels."""
     import threading
 
-    import wmr_adrc.batch.chunk as chunk_mod
+    import wmr_adrc.batch.executors as ex_mod
     from wmr_adrc.batch.variants import VariantBuilder
 
     seen: dict = {"build": set(), "kernel": set()}
-    build, run_packs = VariantBuilder.build, chunk_mod.run_packs
+    build, run_piece = VariantBuilder.build, ex_mod.run_piece
 
     def spy_build(self, overrides):
         seen["build"].add(threading.get_ident())
         return build(self, overrides)
 
-    def spy_run_packs(packed):
+    def spy_run_piece(*args):
         seen["kernel"].add(threading.get_ident())
-        return run_packs(packed)
+        return run_piece(*args)
 
     monkeypatch.setattr(VariantBuilder, "build", spy_build)
-    monkeypatch.setattr(chunk_mod, "run_packs", spy_run_packs)
+    monkeypatch.setattr(ex_mod, "run_piece", spy_run_piece)
     st = study_from_table(_study(short, RANDOM))
     spied = run_study(st, tmp_path / "s", workers=2, figures=False).table
     me = threading.get_ident()
@@ -138,6 +138,29 @@ def test_local_engine_builds_on_the_calling_thread_and_runs_kernels_on_the_pool(
     assert seen["kernel"] and me not in seen["kernel"]
     monkeypatch.undo()
     assert spied.equals(run_study(st, tmp_path / "p", workers=1, figures=False).table)
+
+
+def test_chunk_pieces_cover_each_group_evenly():
+    from wmr_adrc.batch.driver import Packed
+
+    groups = [(np.arange(n), ()) for n in (7, 1, 6)]
+    pieces = Packed(n=14, groups=groups).pieces(3)
+    for g, (idx, _) in enumerate(groups):
+        mine = [(lo, hi) for gg, lo, hi in pieces if gg == g]
+        # contiguous, from 0 to the group's size, at most 3 runs each, sizes within one of each other
+        assert [lo for lo, _ in mine] == [0] + [hi for _, hi in mine[:-1]] and mine[-1][1] == idx.size
+        sizes = [hi - lo for lo, hi in mine]
+        assert max(sizes) <= 3 and max(sizes) - min(sizes) <= 1 and len(mine) == -(-idx.size // 3)
+
+
+def test_pieces_of_one_chunk_on_many_threads_give_the_same_table(short, tmp_path, monkeypatch):
+    """Each run its own piece, spread over the pool: the same table, bit for bit, as one thread."""
+    import wmr_adrc.batch.executors as ex_mod
+
+    st = study_from_table(_study(short, RANDOM))
+    one = run_study(st, tmp_path / "one", workers=1, figures=False).table
+    monkeypatch.setattr(ex_mod, "PIECE_RUNS", 1)
+    assert run_study(st, tmp_path / "many", workers=3, figures=False).table.equals(one)
 
 
 def test_seed_reproducible_and_worker_independent(short, tmp_path):

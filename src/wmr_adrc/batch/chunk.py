@@ -8,6 +8,7 @@ the GIL: variants built and packed), :func:`run_built` (the kernels, off the GIL
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,7 @@ from wmr_adrc.batch.driver import Packed, pack_runs, record_run, run_packs, run_
 from wmr_adrc.batch.study import Study
 from wmr_adrc.batch.variants import PhysicsVariant, Variant, VariantBuilder
 from wmr_adrc.physics.simulate import PHYSICS_METRIC_KEYS
-from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators
+from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metric_arrays
 
 METRIC_COLUMNS = (*METRIC_KEYS, *TAU_KEYS)
 
@@ -70,21 +71,41 @@ class RanChunk:
     series: dict  # run -> decimated series of the recorded kinematic runs
 
 
-def build_chunk(study: Study, builder: VariantBuilder, chunk: int) -> BuiltChunk:
-    """Build and pack one chunk's variants (Python: holds the GIL)."""
+def build_chunk(
+    study: Study, builder: VariantBuilder, chunk: int, between: Callable[[], None] | None = None
+) -> BuiltChunk:
+    """Build and pack one chunk's variants (Python: holds the GIL; ``between()``, if given, is
+    called after each variant: the local engine lets the kernel threads take the GIL there)."""
     vpc = study.variants_per_chunk
     v0 = chunk * vpc
     variants = range(v0, min(study.n_variants, v0 + vpc))
     values = study.variant_values(variants, _draws(study))
     nc = len(study.controllers)
-    built = [builder.build(study.overrides(vals)) for vals in values]
+    built = []
+    for vals in values:
+        built.append(builder.build(study.overrides(vals)))
+        if between is not None:
+            between()
     runs = [(var, c) for var in built if isinstance(var, Variant) for c in range(nc)]
     return BuiltChunk(chunk=chunk, variants=variants, values=values, built=built, packed=pack_runs(runs))
 
 
 def run_built(study: Study, bc: BuiltChunk) -> RanChunk:
     """Run a built chunk: the compiled kernel off the GIL, the physics runs (their loop off it too)."""
-    M = run_packs(bc.packed)
+    physics, series = run_extras(study, bc)
+    return RanChunk(M=run_packs(bc.packed), physics=physics, series=series)
+
+
+def has_extras(study: Study, bc: BuiltChunk) -> bool:
+    """Whether the chunk has physics runs or recorded runs (work besides its packed kernel runs)."""
+    nc = len(study.controllers)
+    recorded = any(v * nc + c in study.record for v in bc.variants for c in range(nc))
+    return recorded or any(isinstance(var, PhysicsVariant) for var in bc.built)
+
+
+def run_extras(study: Study, bc: BuiltChunk) -> tuple[dict, dict]:
+    """A built chunk's physics runs ``{run: (metrics, series or None)}`` and its recorded
+    kinematic runs' series ``{run: series}`` (the packed runs are :func:`run_packs`'s)."""
     nc = len(study.controllers)
     physics: dict = {}
     series: dict = {}
@@ -96,54 +117,66 @@ def run_built(study: Study, bc: BuiltChunk) -> RanChunk:
                 physics[run] = run_physics(var, name, study.decimate if rec else 0)
             elif isinstance(var, Variant) and rec:
                 series[run] = record_run(var, c, study.decimate)
-    return RanChunk(M=M, physics=physics, series=series)
+    return physics, series
 
 
 def chunk_table(study: Study, bc: BuiltChunk, ran: RanChunk) -> tuple[pa.Table, dict]:
-    """The rows table of a chunk that ran, and its {run: decimated series}."""
+    """The rows table of a chunk that ran, and its {run: decimated series}.
+
+    One row per (variant, controller), variant-major. The kinematic runs' metrics come
+    from their accumulators all at once (:func:`metric_arrays`); the physics runs' and
+    the refused variants' rows are filled one by one.
+    """
     nc = len(study.controllers)
+    nv = len(bc.variants)
     columns = metric_columns(study)
-    cols: dict = {"run": [], "variant": [], "sample": [], "controller": [], "status": [], "t_fail": [], "error": []}
-    mcols: dict = {k: [] for k in columns}
-    pvals: list = [[] for _ in study.params]
+    variant = np.repeat(np.arange(bc.variants.start, bc.variants.stop, dtype=np.int64), nc)
+    c = np.tile(np.arange(nc), nv)
+    kin = np.repeat([isinstance(var, Variant) for var in bc.built], nc)
+    cols = metric_arrays(ran.M, np.array([name == "fbadrc" for name in study.controllers])[c][kin])
+    values = {k: np.zeros(nv * nc) for k in (*columns, "t_fail")}
+    defined = {k: np.zeros(nv * nc, dtype=bool) for k in values}
+    for k, (val, ok) in cols.items():
+        values[k][kin] = val
+        defined[k][kin] = ok
+    status = np.where(cols["t_fail"][1], "diverged", "ok").tolist()
+    status_col: list = [None] * (nv * nc)
+    error: list = [None] * (nv * nc)
     series = dict(ran.series)
     j = 0
-    for v, vals, var in zip(bc.variants, bc.values, bc.built):
-        for c, name in enumerate(study.controllers):
-            run = v * nc + c
-            cols["run"].append(run)
-            cols["variant"].append(v)
-            cols["sample"].append(v % study.samples)
-            cols["controller"].append(name)
-            for i, x in enumerate(vals):
-                pvals[i].append(x)
-            if isinstance(var, PhysicsVariant):
-                met, rec = ran.physics[run]
-                if rec is not None:
-                    series[run] = rec
-            elif isinstance(var, str):
-                met = {"status": "invalid", "error": var}
-            else:
-                met = metrics_from_accumulators(ran.M[j], name)
-                j += 1
-            cols["status"].append(met["status"])
-            cols["t_fail"].append(met.get("t_fail"))
-            cols["error"].append(met.get("error"))
-            for k in columns:
-                mcols[k].append(met.get(k))
+    for row in range(nv * nc):
+        if kin[row]:
+            status_col[row] = status[j]
+            j += 1
+            continue
+        var = bc.built[row // nc]
+        run = int(variant[row]) * nc + row % nc
+        if isinstance(var, PhysicsVariant):
+            met, rec = ran.physics[run]
+            if rec is not None:
+                series[run] = rec
+        else:
+            met = {"status": "invalid", "error": var}
+        status_col[row] = met["status"]
+        error[row] = met.get("error")
+        for k in values:
+            x = met.get(k)
+            if x is not None:
+                values[k][row] = x
+                defined[k][row] = True
     arrays = {
-        "run": pa.array(cols["run"], pa.int64()),
-        "variant": pa.array(cols["variant"], pa.int64()),
-        "sample": pa.array(cols["sample"], pa.int64()),
-        "controller": pa.array(cols["controller"], pa.string()),
+        "run": pa.array(variant * nc + c, pa.int64()),
+        "variant": pa.array(variant, pa.int64()),
+        "sample": pa.array(variant % study.samples, pa.int64()),
+        "controller": pa.array(np.array(study.controllers, dtype=object)[c], pa.string()),
     }
-    for p, vals in zip(study.params, pvals):
-        arrays[p.name] = _param_column(p, vals)
-    arrays["status"] = pa.array(cols["status"], pa.string())
-    arrays["t_fail"] = pa.array(cols["t_fail"], pa.float64())
+    for p, vals in zip(study.params, zip(*bc.values)):
+        arrays[p.name] = _param_column(p, [x for x in vals for _ in range(nc)])
+    arrays["status"] = pa.array(status_col, pa.string())
+    arrays["t_fail"] = pa.array(values["t_fail"], pa.float64(), mask=~defined["t_fail"])
     for k in columns:
-        arrays[k] = pa.array(mcols[k], pa.float64())
-    arrays["error"] = pa.array(cols["error"], pa.string())
+        arrays[k] = pa.array(values[k], pa.float64(), mask=~defined[k])
+    arrays["error"] = pa.array(error, pa.string())
     return pa.table(arrays), series
 
 
@@ -159,7 +192,9 @@ __all__ = [
     "RanChunk",
     "build_chunk",
     "chunk_table",
+    "has_extras",
     "metric_columns",
     "run_built",
     "run_chunk",
+    "run_extras",
 ]

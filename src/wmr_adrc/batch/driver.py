@@ -44,8 +44,10 @@ def run_many(
     OTAU: np.ndarray,
     obs_id: np.ndarray,
     M: np.ndarray,
+    lo: int,
+    hi: int,
 ) -> None:
-    """Run ``SP.shape[0]`` closed loops, run i filling ``M[i]`` (float64[len(kernel.M)]).
+    """Run closed loops ``lo <= i < hi`` of the ``SP.shape[0]`` packed, run i filling ``M[i]`` (float64[len(kernel.M)]).
 
     Per run i: ``SP[i]``, ``SI[i]``, ``CP[i]``, initial ``CS[i]``, packed signals ``SIGX[i]``,
     ``SIGY[i]``; the shared arrays by index: reference ``REF[ref_id[i]]``, disturbance
@@ -54,7 +56,7 @@ def run_many(
     :func:`~wmr_adrc.simulation.kernel.run_closed_loop`, metrics only.
     """
     rec = np.zeros((0, len(K.REC)))
-    for i in range(SP.shape[0]):
+    for i in range(lo, hi):
         o = obs_id[i]
         K.run_closed_loop(
             SP[i],
@@ -74,6 +76,9 @@ def run_many(
 
 def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
     """Stack arrays of equal ndim, zero-padded to the largest shape, C-contiguous float64."""
+    shapes = {a.shape for a in arrays}
+    if len(shapes) == 1:  # the common case: nothing to pad
+        return np.stack(arrays).astype(np.float64, copy=False)
     shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
     out = np.full((len(arrays), *shape), fill)
     for i, a in enumerate(arrays):
@@ -91,7 +96,27 @@ class Packed:
     """The kernel's stacked arrays of a list of runs, one group per observer order (see :func:`run_many`)."""
 
     n: int  # runs
-    groups: list  # [(indices into the runs, run_many's arguments but M)]
+    groups: list  # [(indices into the runs, run_many's arguments but M and the range)]
+
+    def results(self) -> list:
+        """One zeroed metric array per group, for :func:`run_piece` to fill."""
+        return [np.zeros((idx.size, len(K.M))) for idx, _ in self.groups]
+
+    def pieces(self, size: int) -> list:
+        """``(group, lo, hi)``: the runs in ranges of at most ``size``, as even as they go."""
+        out = []
+        for g, (idx, _) in enumerate(self.groups):
+            k = max(1, -(-idx.size // max(1, size)))  # pieces: ceil(runs / size)
+            cut = [j * idx.size // k for j in range(k + 1)]
+            out += [(g, lo, hi) for lo, hi in zip(cut, cut[1:])]
+        return out
+
+    def gather(self, results: list) -> np.ndarray:
+        """M (n, M_SIZE) in the runs' order from the groups' filled arrays."""
+        M = np.zeros((self.n, len(K.M)))
+        for (idx, _), m in zip(self.groups, results):
+            M[idx] = m
+        return M
 
 
 def pack_runs(runs: list) -> Packed:
@@ -104,26 +129,31 @@ def pack_runs(runs: list) -> Packed:
     return Packed(n=len(runs), groups=groups)
 
 
+def run_piece(packed: Packed, results: list, g: int, lo: int, hi: int) -> None:
+    """Runs ``lo:hi`` of group ``g`` into ``results[g]`` (see :meth:`Packed.pieces`); the GIL is released
+    inside :func:`run_many`, so pieces of one chunk run on several threads at once."""
+    run_many(*packed.groups[g][1], results[g], lo, hi)
+
+
 def run_packs(packed: Packed) -> np.ndarray:
-    """Run packed runs: M (n, M_SIZE). Inside :func:`run_many` the GIL is released."""
-    M = np.zeros((packed.n, len(K.M)))
-    for idx, args in packed.groups:
-        m = np.zeros((idx.size, len(K.M)))
-        run_many(*args, m)
-        M[idx] = m
-    return M
+    """Run packed runs: M (n, M_SIZE), one piece per group."""
+    res = packed.results()
+    for g, (idx, _) in enumerate(packed.groups):
+        run_piece(packed, res, g, 0, idx.size)
+    return packed.gather(res)
 
 
 def _stack_same_order(runs: list) -> tuple:
+    # the shared arrays, once each: by identity (the builder hands equal ones out as one object)
     refs: dict = {}
     dtabs: dict = {}
     obss: dict = {}
     noises: dict = {}
     for var, _ in runs:
-        refs.setdefault(var.ref_key, var.ref)
-        dtabs.setdefault(var.dtab_key, var.dtab)
-        obss.setdefault(var.obs_key, var.obs)
-        noises.setdefault(var.noise_key, var.noise)
+        refs.setdefault(id(var.ref), var.ref)
+        dtabs.setdefault(id(var.dtab), var.dtab)
+        obss.setdefault(id(var.obs), var.obs)
+        noises.setdefault(id(var.noise), var.noise)
     rk, dk, ok, nk = list(refs), list(dtabs), list(obss), list(noises)
     ri = {k: i for i, k in enumerate(rk)}
     di = {k: i for i, k in enumerate(dk)}
@@ -141,11 +171,11 @@ def _stack_same_order(runs: list) -> tuple:
     OP, OQ, OPHI, OGNU, OGY, OTAU = (
         np.ascontiguousarray([getattr(o, f) for o in obs]) for f in ("P", "q", "Phi", "g_nu", "g_y", "tau_out")
     )
-    ref_id = np.array([ri[v.ref_key] for v, _ in runs], dtype=np.int64)
-    dtab_id = np.array([di[v.dtab_key] for v, _ in runs], dtype=np.int64)
-    obs_id = np.array([oi[v.obs_key] for v, _ in runs], dtype=np.int64)
+    ref_id = np.array([ri[id(v.ref)] for v, _ in runs], dtype=np.int64)
+    dtab_id = np.array([di[id(v.dtab)] for v, _ in runs], dtype=np.int64)
+    obs_id = np.array([oi[id(v.obs)] for v, _ in runs], dtype=np.int64)
     NOISE = _stack([noises[k] if noises[k].shape[0] else np.zeros((1, 3)) for k in nk])
-    noise_id = np.array([ni[v.noise_key] for v, _ in runs], dtype=np.int64)
+    noise_id = np.array([ni[id(v.noise)] for v, _ in runs], dtype=np.int64)
     noise_rows = np.array([v.noise.shape[0] for v, _ in runs], dtype=np.int64)
     return (
         SP,
@@ -208,4 +238,4 @@ def run_physics(var: PhysicsVariant, controller: str, decimate: int = 0) -> tupl
     return dict(res.metrics), series
 
 
-__all__ = ["Packed", "pack_runs", "record_run", "run_many", "run_packed", "run_packs", "run_physics"]
+__all__ = ["Packed", "pack_runs", "record_run", "run_many", "run_packed", "run_packs", "run_physics", "run_piece"]

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
 
-from wmr_adrc.batch.chunk import build_chunk, chunk_table, run_built, run_chunk
+from wmr_adrc.batch.chunk import RanChunk, build_chunk, chunk_table, has_extras, run_chunk, run_extras
+from wmr_adrc.batch.driver import run_piece
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
@@ -51,6 +53,17 @@ def _dask_chunk(study_dict: dict, chunk: int):
     return chunk, *run_chunk(study, b, chunk)
 
 
+#: runs per piece of a chunk's kernel work on the local pool (~50 ms of one core at the paper
+#: scenario's 10 s at 1 kHz): the last chunks of a study spread over every thread
+PIECE_RUNS = 60
+
+
+def _let_kernels_in() -> None:
+    """Release the GIL for a moment: a kernel thread whose piece ended takes it at once
+    instead of waiting out the interpreter's switch interval (5 ms) while this thread builds."""
+    time.sleep(0)
+
+
 def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[int, pa.Table, dict]]:
     """Yield (chunk, table, series) as chunks finish: the kernels on ``workers`` threads.
 
@@ -60,32 +73,46 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
     once met, the workers stayed in step (equal chunks take equal times), so they met at
     every build: a core idled for a build's length in each round. Here the kernels never
     wait for a build: ``workers + 1`` built chunks are kept in flight (memory stays
-    O(workers x chunk)), so a worker that finishes starts the next at once.
+    O(workers x chunk)), each chunk's runs in pieces of :data:`PIECE_RUNS` (so the study's
+    last chunks keep every thread busy too), and the builder lets a thread whose piece
+    ended take the GIL after each variant.
     """
     builder = VariantBuilder(study.base, study.base_dir, study.controllers)
     ex = ThreadPoolExecutor(max_workers=workers)
     try:
-        pending: dict = {}
+        inflight: dict = {}  # chunk -> (built chunk, its groups' metric arrays, kernel futures, extras)
         it = iter(todo)
 
         def submit_next() -> bool:
             chunk = next(it, None)
             if chunk is None:
                 return False
-            bc = build_chunk(study, builder, chunk)
-            pending[ex.submit(run_built, study, bc)] = bc
+            bc = build_chunk(study, builder, chunk, between=_let_kernels_in if workers > 1 else None)
+            res = bc.packed.results()
+            futs = [ex.submit(run_piece, bc.packed, res, *p) for p in bc.packed.pieces(PIECE_RUNS)]
+            extras = ex.submit(run_extras, study, bc) if has_extras(study, bc) else None
+            inflight[chunk] = (bc, res, futs, extras)
             return True
 
-        while len(pending) < workers + 1 and submit_next():
+        def futures(entry) -> list:
+            _, _, pieces, extras = entry
+            return pieces if extras is None else [*pieces, extras]
+
+        while len(inflight) < workers + 1 and submit_next():
             pass
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                bc = pending.pop(f)
-                ran = f.result()
+        while inflight:
+            running = [f for entry in inflight.values() for f in futures(entry) if not f.done()]
+            if running:
+                wait(running, return_when=FIRST_COMPLETED)
+            for chunk in [c for c, entry in inflight.items() if all(f.done() for f in futures(entry))]:
+                bc, res, pieces, extras = inflight.pop(chunk)
+                for f in pieces:
+                    f.result()  # a kernel's exception, if any, is raised here
+                physics, series = extras.result() if extras is not None else ({}, {})
                 submit_next()  # the next chunk is queued before this one's rows are assembled
-                yield (bc.chunk, *chunk_table(study, bc, ran))
-    finally:  # on an error or an interrupt: drop the queued chunks, finish the running ones
+                ran = RanChunk(M=bc.packed.gather(res), physics=physics, series=series)
+                yield (chunk, *chunk_table(study, bc, ran))
+    finally:  # on an error or an interrupt: drop the queued pieces, finish the running ones
         ex.shutdown(wait=True, cancel_futures=True)
 
 

@@ -103,23 +103,22 @@ class _LRU(OrderedDict):
         return val
 
 
-@dataclass
+@dataclass(slots=True)
 class Variant:
-    """The kernel arrays of one variant (all controllers share everything but ``cp``)."""
+    """The kernel arrays of one variant (all controllers share everything but ``cp``).
+
+    ``ref``, ``dtab``, ``obs`` and ``noise`` are shared: variants with equal ones hold the
+    same object (the packer stacks each once, by identity)."""
 
     sp: np.ndarray
     si: np.ndarray
     cs: np.ndarray
     cps: list
-    ref_key: object
     ref: np.ndarray
     sigx: np.ndarray
     sigy: np.ndarray
-    dtab_key: object
     dtab: np.ndarray
-    obs_key: object
     obs: ObserverArrays
-    noise_key: object
     noise: np.ndarray
     scenario: object
 
@@ -201,15 +200,11 @@ class VariantBuilder:
             si=si,
             cs=controller_state(ic, obs),
             cps=cps,
-            ref_key=ref_key,
             ref=ref,
             sigx=sigx,
             sigy=sigy,
-            dtab_key=dtab_key,
             dtab=dtab,
-            obs_key=obs_key,
             obs=obs,
-            noise_key=noise_key,
             noise=noise,
             scenario=scn,
         )

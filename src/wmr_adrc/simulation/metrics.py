@@ -20,7 +20,8 @@ A diverged run (non-finite state or |x|, |y|, |v| beyond 1e6) has ``status =
 "diverged"``, ``t_fail`` (the sample time it was detected) and ``null`` metrics: a
 partial error figure would look better than the failure it hides.
 
-:func:`metrics_from_accumulators` reads the compiled loop's accumulators;
+:func:`metrics_from_accumulators` reads the compiled loop's accumulators (:func:`metric_arrays`
+those of many runs at once, for the batch engine's tables);
 :func:`metrics_from_trajectory` computes the same numbers from a time series with
 numpy, for a loop run anywhere (the physics plant, a robot's log), and is the
 independent check of the streamed ones in the tests.
@@ -58,34 +59,48 @@ def after_index(after: float, sample_time: float) -> int:
     return int(math.ceil(after / sample_time - 1e-9))
 
 
+def metric_arrays(M: np.ndarray, fbadrc: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The metrics of many runs from their accumulators ``M`` (float64[runs, M_SIZE]) at once.
+
+    ``fbadrc``: bool[runs], the runs of FBADRC (the only ones with the tau metrics).
+    Returns ``{key: (values, defined)}`` for every key of METRIC_KEYS + TAU_KEYS, plus
+    ``"t_fail"``; ``values[i]`` means nothing where ``defined[i]`` is False (the metric
+    is null: a diverged run, no sample after ``metrics.after``, no observer).
+    """
+    M = np.asarray(M, dtype=float)
+    ok = M[:, K.M.status] == 0.0
+    n = M[:, K.M.ndone]
+    na = M[:, K.M.nafter]
+    after = ok & (na > 0)
+    tau = after & fbadrc
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0 / 0 only where not defined
+        return {
+            "rmse": (np.sqrt(M[:, K.M.sse] / n), ok),
+            "rmse_after": (np.sqrt(M[:, K.M.sse_after] / na), after),
+            "max_error_after": (M[:, K.M.max_after], after),
+            "final_error": (M[:, K.M.final], ok),
+            "iae": (M[:, K.M.iae], ok),
+            "ise": (M[:, K.M.ise], ok),
+            "itae": (M[:, K.M.itae], ok),
+            "control_effort": (M[:, K.M.effort], ok),
+            "tv_v": (M[:, K.M.tv_v], ok),
+            "tv_w": (M[:, K.M.tv_w], ok),
+            "peak_wheel_speed": (M[:, K.M.peak_wheel], ok),
+            "saturation_fraction": (M[:, K.M.sat] / n, ok),
+            "tau_rmse_after_x": (np.sqrt(M[:, K.M.tau_sse_x] / na), tau),
+            "tau_rmse_after_y": (np.sqrt(M[:, K.M.tau_sse_y] / na), tau),
+            "t_fail": (M[:, K.M.tfail], ~ok),
+        }
+
+
 def metrics_from_accumulators(m: np.ndarray, controller: str) -> dict:
-    """Turn the kernel accumulators (float64[M_SIZE]) into the metrics dict."""
-    status = "ok" if m[K.M.status] == 0.0 else "diverged"
-    n = m[K.M.ndone]
-    na = m[K.M.nafter]
-    out: dict = {"status": status, "t_fail": None if status == "ok" else float(m[K.M.tfail])}
-    if status != "ok":
-        out.update({k: None for k in METRIC_KEYS})
-        if controller == "fbadrc":
-            out.update({k: None for k in TAU_KEYS})
-        return out
-    out.update(
-        rmse=math.sqrt(m[K.M.sse] / n),
-        rmse_after=math.sqrt(m[K.M.sse_after] / na) if na else None,
-        max_error_after=float(m[K.M.max_after]) if na else None,
-        final_error=float(m[K.M.final]),
-        iae=float(m[K.M.iae]),
-        ise=float(m[K.M.ise]),
-        itae=float(m[K.M.itae]),
-        control_effort=float(m[K.M.effort]),
-        tv_v=float(m[K.M.tv_v]),
-        tv_w=float(m[K.M.tv_w]),
-        peak_wheel_speed=float(m[K.M.peak_wheel]),
-        saturation_fraction=float(m[K.M.sat] / n),
-    )
-    if controller == "fbadrc":
-        out["tau_rmse_after_x"] = math.sqrt(m[K.M.tau_sse_x] / na) if na else None
-        out["tau_rmse_after_y"] = math.sqrt(m[K.M.tau_sse_y] / na) if na else None
+    """Turn the kernel accumulators (float64[M_SIZE]) into the metrics dict (one run of :func:`metric_arrays`)."""
+    fb = controller == "fbadrc"
+    cols = metric_arrays(np.asarray(m, dtype=float)[None, :], np.array([fb]))
+    out: dict = {"status": "diverged" if cols["t_fail"][1][0] else "ok"}
+    for k in ("t_fail", *METRIC_KEYS, *(TAU_KEYS if fb else ())):
+        values, defined = cols[k]
+        out[k] = float(values[0]) if defined[0] else None
     return out
 
 
