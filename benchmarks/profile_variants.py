@@ -12,7 +12,8 @@ calls, each timed alone over the same variants (microseconds per variant, the be
   controller settings);
 - the kernel arrays: initial condition, ``cp``, the start-speed check, ``sp``/``si``,
   the observer start ``cs``, the packed wind signals;
-- ``build`` whole, and the kernel run of the same variant (one core) to compare with.
+- ``build`` whole; then, per variant of a study chunk, packing the chunk's runs and its
+  rows table; and the kernel run of the same variant (one core) to compare with.
 
 This is the work that holds the GIL: while one thread builds, it cannot run on another.
 
@@ -27,7 +28,8 @@ import time
 
 from bench_batch import study_table
 from wmr_adrc.batch import study_from_table
-from wmr_adrc.batch.driver import run_packed
+from wmr_adrc.batch.chunk import RanChunk, build_chunk, chunk_table
+from wmr_adrc.batch.driver import pack_runs, run_packed, run_packs
 from wmr_adrc.batch.overrides import apply_overrides
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.scenario.io import SECTIONS, scenario_from_dict
@@ -92,6 +94,16 @@ def main(argv=None) -> int:
     print(f"building one variant of bench_batch's Monte Carlo, {n} variants, us per variant (best of {a.repeat}):")
     for label, fn in rows:
         print(f"  {label:34s} {per_variant_us(fn, n, a.repeat):7.1f}")
+    # the rest of a chunk's Python work: packing its runs, its rows table (study chunks)
+    vpc = study.variants_per_chunk
+    chunks = [build_chunk(study, b, c) for c in range(study.n_chunks)]
+    ran = [RanChunk(M=run_packs(bc.packed), physics={}, series={}) for bc in chunks]
+    per_chunk = [
+        ("packing a chunk (pack_runs)", lambda c: pack_runs([(v, 0) for v in chunks[c].built])),
+        ("its rows table (chunk_table)", lambda c: chunk_table(study, chunks[c], ran[c])),
+    ]
+    for label, fn in per_chunk:
+        print(f"  {label:34s} {per_variant_us(fn, len(chunks), a.repeat) / vpc:7.1f}")
     built = [(b.build(o), 0) for o in ovs[:50]]
     run_packed(built)
     t = time.thread_time()
