@@ -159,7 +159,7 @@ def test_pieces_of_one_chunk_on_many_threads_give_the_same_table(short, tmp_path
 
     st = study_from_table(_study(short, RANDOM))
     one = run_study(st, tmp_path / "one", workers=1, figures=False).table
-    monkeypatch.setattr(ex_mod, "PIECE_RUNS", 1)
+    monkeypatch.setattr(ex_mod, "PIECE_STEPS", 1)
     assert run_study(st, tmp_path / "many", workers=3, figures=False).table.equals(one)
 
 

@@ -16,11 +16,14 @@ from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from wmr_adrc.batch.chunk import RanChunk, build_chunk, chunk_table, has_extras, run_chunk, run_extras
 from wmr_adrc.batch.driver import run_piece
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.simulation.kernel import SI
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -53,9 +56,17 @@ def _dask_chunk(study_dict: dict, chunk: int):
     return chunk, *run_chunk(study, b, chunk)
 
 
-#: runs per piece of a chunk's kernel work on the local pool (~50 ms of one core at the paper
-#: scenario's 10 s at 1 kHz): the last chunks of a study spread over every thread
-PIECE_RUNS = 60
+#: RK4 steps per piece of a chunk's kernel work on the local pool, ~50 ms of one core (60
+#: runs of the paper scenario's 10 s at 1 kHz): the last chunks of a study spread over every
+#: thread, while short runs stay in few pieces (each costs the pool a hand-over)
+PIECE_STEPS = 640_000
+
+
+def _piece_runs(packed) -> int:
+    """Runs per piece: :data:`PIECE_STEPS` over the chunk's mean RK4 steps a run."""
+    si = np.concatenate([args[1] for _, args in packed.groups])
+    steps = float(np.mean(si[:, SI.n_samples] * si[:, SI.n_sub]))
+    return max(1, int(PIECE_STEPS // max(1.0, steps)))
 
 
 def _let_kernels_in() -> None:
@@ -73,7 +84,7 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
     once met, the workers stayed in step (equal chunks take equal times), so they met at
     every build: a core idled for a build's length in each round. Here the kernels never
     wait for a build: ``workers + 1`` built chunks are kept in flight (memory stays
-    O(workers x chunk)), each chunk's runs in pieces of :data:`PIECE_RUNS` (so the study's
+    O(workers x chunk)), each chunk's runs in pieces of :data:`PIECE_STEPS` (so the study's
     last chunks keep every thread busy too), and the builder lets a thread whose piece
     ended take the GIL after each variant.
     """
@@ -89,7 +100,8 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
                 return False
             bc = build_chunk(study, builder, chunk, between=_let_kernels_in if workers > 1 else None)
             res = bc.packed.results()
-            futs = [ex.submit(run_piece, bc.packed, res, *p) for p in bc.packed.pieces(PIECE_RUNS)]
+            pieces = bc.packed.pieces(_piece_runs(bc.packed)) if bc.packed.n else []
+            futs = [ex.submit(run_piece, bc.packed, res, *p) for p in pieces]
             extras = ex.submit(run_extras, study, bc) if has_extras(study, bc) else None
             inflight[chunk] = (bc, res, futs, extras)
             return True
