@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import threading
-import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
@@ -69,12 +68,6 @@ def _piece_runs(packed) -> int:
     return max(1, int(PIECE_STEPS // max(1.0, steps)))
 
 
-def _let_kernels_in() -> None:
-    """Release the GIL for a moment: a kernel thread whose piece ended takes it at once
-    instead of waiting out the interpreter's switch interval (5 ms) while this thread builds."""
-    time.sleep(0)
-
-
 def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[int, pa.Table, dict]]:
     """Yield (chunk, table, series) as chunks finish: the kernels on ``workers`` threads.
 
@@ -85,8 +78,10 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
     every build: a core idled for a build's length in each round. Here the kernels never
     wait for a build: ``workers + 1`` built chunks are kept in flight (memory stays
     O(workers x chunk)), each chunk's runs in pieces of :data:`PIECE_STEPS` (so the study's
-    last chunks keep every thread busy too), and the builder lets a thread whose piece
-    ended take the GIL after each variant.
+    last chunks keep every thread busy too). (Releasing the GIL after each variant built,
+    ``time.sleep(0)``, so that a thread whose piece ended need not wait for the switch
+    interval, was measured slower: each call hands this thread's core to a kernel thread,
+    and the builder's own CPU time a variant grew from ~111 to ~148 us.)
     """
     builder = VariantBuilder(study.base, study.base_dir, study.controllers)
     ex = ThreadPoolExecutor(max_workers=workers)
@@ -98,7 +93,7 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
             chunk = next(it, None)
             if chunk is None:
                 return False
-            bc = build_chunk(study, builder, chunk, between=_let_kernels_in if workers > 1 else None)
+            bc = build_chunk(study, builder, chunk)
             res = bc.packed.results()
             pieces = bc.packed.pieces(_piece_runs(bc.packed)) if bc.packed.n else []
             futs = [ex.submit(run_piece, bc.packed, res, *p) for p in pieces]
