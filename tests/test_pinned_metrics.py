@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from wmr_adrc.simulation.kernel import M_SIZE, M
-from wmr_adrc.simulation.metrics import METRIC_KEYS, TAU_KEYS, metrics_from_accumulators, metrics_from_series
+from wmr_adrc.simulation.metrics import (
+    METRIC_KEYS,
+    TAU_KEYS,
+    metric_arrays,
+    metrics_from_accumulators,
+    metrics_from_series,
+)
 
 T = 0.5
 E = np.array([0.3, 0.4, 0.0, 1.2, 0.5])  # position errors at t = 0, 0.5, 1.0, 1.5, 2.0
@@ -102,3 +108,38 @@ def test_diverged_run_has_no_metrics(controller):
     assert got["status"] == "diverged" and got["t_fail"] == 3.25
     assert all(got[k] is None for k in METRIC_KEYS)
     assert all(got[k] is None for k in TAU_KEYS) if controller == "fbadrc" else not set(TAU_KEYS) & set(got)
+
+
+def test_metric_arrays_of_many_runs_are_each_runs_metrics_by_hand():
+    """The batch engine's columns, run by run: the by-hand metrics where they exist, and
+    exactly the null ones where they do not (a diverged run, no sample after the window,
+    the tau metrics of a controller without an observer)."""
+    ok = _accumulators()
+    empty = _accumulators()
+    empty[M.nafter] = 0
+    diverged = _accumulators()
+    diverged[M.status], diverged[M.tfail] = 1.0, 3.25
+    one = _accumulators()
+    one[M.nafter], one[M.sse_after] = 1, 0.36  # a single sample in the window
+    rows = [(ok, True), (ok, False), (empty, True), (diverged, True), (diverged, False), (empty, False), (one, True)]
+    cols = metric_arrays(np.array([m for m, _ in rows]), np.array([fb for _, fb in rows]))
+    assert set(cols) == {*METRIC_KEYS, *TAU_KEYS, "t_fail"}
+    for i, (m, fb) in enumerate(rows):
+        div, window = m[M.status] != 0.0, m[M.nafter] > 0
+        for k in (*METRIC_KEYS, *TAU_KEYS):
+            expected = not div and (window or k not in ("rmse_after", "max_error_after", *TAU_KEYS))
+            expected = expected and (fb or k not in TAU_KEYS)
+            values, defined = cols[k]
+            assert bool(defined[i]) is expected, (i, k)
+            if expected and m is not one:
+                assert values[i] == pytest.approx(HAND[k], rel=1e-13, abs=1e-15), (i, k)
+        assert bool(cols["t_fail"][1][i]) is bool(div) and (not div or cols["t_fail"][0][i] == 3.25)
+    assert cols["rmse_after"][0][6] == pytest.approx(0.6, rel=1e-15)
+
+
+def test_a_run_diverged_at_its_first_sample_is_diverged():
+    """t_fail = 0 is a time, not a flag: the status comes from the status accumulator."""
+    m = _accumulators()
+    m[M.status], m[M.tfail] = 1.0, 0.0
+    got = metrics_from_accumulators(m, "fbadrc")
+    assert got["status"] == "diverged" and got["t_fail"] == 0.0 and got["rmse"] is None
