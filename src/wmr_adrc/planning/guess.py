@@ -38,6 +38,32 @@ __all__ = [
 ]
 
 
+def _fit_system(knots: np.ndarray, k: int, tau_s: np.ndarray, smooth: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(B0, K)`` of :func:`_boundary_fit`: sample basis and KKT matrix, which depend on the grid only.
+
+    Kept per (knots, degree, sample times, smoothing) in :data:`_FIT_SYSTEMS`, so the first
+    guesses of every class (same knots and samples) build them once (the B-spline basis
+    evaluations were most of a fit's cost).
+    """
+    key = (knots.tobytes(), k, tau_s.tobytes(), smooth)
+    got = _FIT_SYSTEMS.get(key)
+    if got is None:
+        B0 = basis_matrices(knots, k, tau_s, (0,))[0]
+        tq, wt = gauss(np.unique(knots), k + 1)
+        Q2 = basis_matrices(knots, k, tq, (2,))[0]
+        H = B0.T @ B0 + smooth * B0.shape[0] * (Q2.T * wt) @ Q2
+        E0, E1 = basis_matrices(knots, k, [0.0, 1.0], (0, 1))
+        A = np.vstack([E0, E1])  # positions at 0, 1; velocities (per tau) at 0, 1
+        got = (B0, np.block([[H, A.T], [A, np.zeros((4, 4))]]))
+        if len(_FIT_SYSTEMS) >= 8:
+            _FIT_SYSTEMS.clear()
+        _FIT_SYSTEMS[key] = got
+    return got
+
+
+_FIT_SYSTEMS: dict = {}
+
+
 def _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=1e-6) -> np.ndarray:
     """Least-squares spline through samples ``pts`` (2, m) at ``tau_s``, meeting the boundary exactly.
 
@@ -46,19 +72,13 @@ def _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=1e-6) -> np.n
     conditions per axis (position and velocity at both ends).
     """
     n = knots.size - k - 1
-    B0 = basis_matrices(knots, k, tau_s, (0,))[0]
-    tq, wt = gauss(np.unique(knots), k + 1)
-    Q2 = basis_matrices(knots, k, tq, (2,))[0]
-    H = B0.T @ B0 + smooth * B0.shape[0] * (Q2.T * wt) @ Q2
-    E0, E1 = basis_matrices(knots, k, [0.0, 1.0], (0, 1))
-    A = np.vstack([E0, E1])  # positions at 0, 1; velocities (per tau) at 0, 1
+    B0, K = _fit_system(np.asarray(knots, dtype=float), k, np.asarray(tau_s, dtype=float), smooth)
     out = np.empty((2, n))
     (x0, y0, th0), (x1, y1, th1) = problem.start, problem.goal
     rhs_all = [
         [x0, x1, T * s0 * math.cos(th0), T * s1 * math.cos(th1)],
         [y0, y1, T * s0 * math.sin(th0), T * s1 * math.sin(th1)],
     ]
-    K = np.block([[H, A.T], [A, np.zeros((4, 4))]])
     for i in range(2):
         rhs = np.concatenate([B0.T @ pts[i], rhs_all[i]])
         out[i] = np.linalg.solve(K, rhs)[:n]
@@ -190,15 +210,32 @@ def grid_path(
 
 def _shortcut(problem: PlanningProblem, poly: np.ndarray, h: float, guard: float) -> np.ndarray:
     """From each kept vertex jump to the farthest vertex in line of sight (segments sampled at h / 2)."""
+    # Every segment from vertex i is sampled at the same fractions s (as many as the longest
+    # needs). Which segments are clear is decided in two passes that give the same answer as
+    # testing every sample of every segment: a sample that collides rules its segment out, so
+    # every 16th sample first rules most of them out cheaply; then the survivors, farthest
+    # first, on all their samples until one is clear (the farthest clear one is the jump).
     keep = [0]
     while keep[-1] < len(poly) - 1:
         i = keep[-1]
-        longest = float(np.max(np.linalg.norm(poly[i + 1 :] - poly[i], axis=1)))
+        d = poly[i + 1 :] - poly[i]
+        longest = float(np.max(np.linalg.norm(d, axis=1)))
         s = np.linspace(0.0, 1.0, int(longest / (0.5 * h)) + 2)
-        seg = poly[i][None, None, :] + s[None, :, None] * (poly[i + 1 :] - poly[i])[:, None, :]
-        clear = ~np.any(collides(problem, seg[..., 0], seg[..., 1], guard), axis=1)
-        clear[0] = True
-        keep.append(i + 1 + int(np.flatnonzero(clear)[-1]))
+        few = s[::16]
+        seg = poly[i][None, None, :] + few[None, :, None] * d[:, None, :]
+        alive = np.flatnonzero(~np.any(collides(problem, seg[..., 0], seg[..., 1], guard), axis=1))
+        jump = 0  # the next vertex is always kept
+        for stop in range(alive.size, 0, -4):  # survivors in chunks of 4, farthest first
+            js = alive[max(0, stop - 4) : stop]
+            js = js[js > jump]
+            if js.size == 0:
+                break
+            seg = poly[i][None, None, :] + s[None, :, None] * d[js][:, None, :]
+            clear = np.flatnonzero(~np.any(collides(problem, seg[..., 0], seg[..., 1], guard), axis=1))
+            if clear.size:
+                jump = int(js[clear[-1]])
+                break
+        keep.append(i + 1 + jump)
     return poly[keep]
 
 
