@@ -17,8 +17,10 @@ building it.)
   stale library.
 - **When.** A structure not on disk is built in memory as before, and a detached,
   low-priority helper process (``python -m wmr_adrc.planning.compiled``) builds it again,
-  generates C, compiles it with ``cc -O0`` (13 s for the paper structure; ``-O1`` took
-  43 s and solved no faster) and publishes it. The next process loads it.
+  generates C, compiles it with ``cc -O1`` and publishes it. The next process loads it.
+  (``-O1``: 20 s for the paper's screening structure against 13 s at ``-O0``, and its
+  4 screening solves 59 ms instead of 89 ms, CasADi's function evaluations 16 ms instead
+  of 40 ms, bit-identical solutions; ``-O2`` compiled in 126 s and solved no faster.)
 - **Safety.** The helper compiles into a private temporary directory and publishes by
   atomic rename (library first, then a JSON record with its SHA-256 and its identity:
   size, modification time in ns, inode and device, which the rename keeps), so
@@ -49,8 +51,8 @@ __all__ = ["default_directory", "disk_key", "load", "publish", "schedule"]
 
 #: Version of the on-disk layout (bump to invalidate every cached library).
 FORMAT = 1
-#: Compiler flags (see the module docstring for the choice of -O0).
-CFLAGS = ("-O0", "-fPIC", "-shared")
+#: Compiler flags (see the module docstring for the choice of -O1).
+CFLAGS = ("-O1", "-fPIC", "-shared")
 _LOCK_AGE = 900.0  # [s] a lock older than this is taken to be left by a dead helper
 _SOURCES = ("nlp.py", "basis.py", "compiled.py")  # the modules that define the NLP and its layout
 
