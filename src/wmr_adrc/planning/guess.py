@@ -547,10 +547,11 @@ def class_routes(
         cells = xy[nodes]
         poly = np.vstack([a, cells, b])
         short = _shortcut(problem, poly, g.h, max(0.5 * g.extra, 0.0))
-        if signature(problem, short, rays) != signature(problem, poly, rays):
-            short = poly
+        sig, sig_short = signature(problem, poly, rays), signature(problem, short, rays)
+        if sig_short != sig:
+            short, sig_short = poly, sig
         length = float(np.sum(np.linalg.norm(np.diff(short, axis=0), axis=1)))
-        out.append((signature(problem, short, rays), length, short, bool(g.carved[nodes].any())))
+        out.append((sig_short, length, short, bool(g.carved[nodes].any())))
     out.sort(key=lambda r: r[1])
     return out
 
