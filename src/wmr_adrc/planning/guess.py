@@ -87,11 +87,12 @@ def _boundary_fit(knots, k, T, tau_s, pts, problem, s0, s1, smooth=1e-6) -> np.n
 
 def collides(problem: PlanningProblem, x: ArrayLike, y: ArrayLike, extra: float) -> np.ndarray:
     """Boolean mask: points closer than ``clearance + extra`` to an obstacle, or outside the room."""
-    bad = np.zeros(np.shape(x), dtype=bool)
+    x, y = np.asarray(x), np.asarray(y)
+    bad = np.zeros(x.shape, dtype=bool)
     for o in problem.obstacles:
         bad |= o.signed_distance(x, y) < problem.clearance + extra
-    if problem.room is not None:
-        bad |= problem.room.violation(x, y) > 0
+    if (r := problem.room) is not None:  # Room.violation(x, y) > 0, without building the violation
+        bad |= (x < r.xmin) | (x > r.xmax) | (y < r.ymin) | (y > r.ymax)
     return bad
 
 
