@@ -7,6 +7,7 @@ about a second.
 
 from __future__ import annotations
 
+import json
 import pathlib
 import subprocess
 import sys
@@ -134,3 +135,17 @@ def test_default_directory_respects_xdg(monkeypatch, tmp_path):
     pkg = pathlib.Path(wmr_adrc.__file__).resolve().parent
     monkeypatch.delenv("WMR_ADRC_CACHE_DIR")
     assert pkg not in disk.default_directory().resolve().parents
+
+
+def test_large_source_is_compiled_at_o0(compiled_dir, tmp_path, monkeypatch):
+    """C beyond O1_MAX_SOURCE is compiled with CFLAGS_LARGE (its record says so) and plans the same spline."""
+    monkeypatch.setattr(disk, "O1_MAX_SOURCE", 0)
+    assert disk.publish(tmp_path, KEY) is not None
+    stem = disk.disk_key(KEY)
+    assert json.loads((tmp_path / f"{stem}.json").read_text())["cflags"] == list(disk.CFLAGS_LARGE)
+    assert json.loads((compiled_dir / f"{stem}.json").read_text())["cflags"] == list(disk.CFLAGS)
+    assert disk.CFLAGS != disk.CFLAGS_LARGE
+    low = plan(SMALL, SMALL_OPTIONS, cache=SolverCache(directory=tmp_path, compile="never"))
+    high = plan(SMALL, SMALL_OPTIONS, cache=SolverCache(directory=compiled_dir, compile="never"))
+    assert low.report.loaded and high.report.loaded
+    np.testing.assert_array_equal(low.coefficients, high.coefficients)

@@ -17,10 +17,13 @@ building it.)
   stale library.
 - **When.** A structure not on disk is built in memory as before, and a detached,
   low-priority helper process (``python -m wmr_adrc.planning.compiled``) builds it again,
-  generates C, compiles it with ``cc -O1`` and publishes it. The next process loads it.
-  (``-O1``: 20 s for the paper's screening structure against 13 s at ``-O0``, and its
-  4 screening solves 59 ms instead of 89 ms, CasADi's function evaluations 16 ms instead
-  of 40 ms, bit-identical solutions; ``-O2`` compiled in 126 s and solved no faster.)
+  generates C, compiles it with ``cc -O1`` (``-O0`` for C beyond :data:`O1_MAX_SOURCE`)
+  and publishes it. The next process loads it. (``-O1``: 20 s for the paper's screening
+  structure, 4.6 MB of C, against 13 s at ``-O0``, and its 4 screening solves 59 ms
+  instead of 89 ms, CasADi's function evaluations 16 ms instead of 40 ms, bit-identical
+  solutions; ``-O2`` compiled in 126 s and solved no faster. A structure grown by
+  refinement to 28 slots per interval, 13.6 MB of C, took 145 s and 2.5 GB at ``-O1``
+  against 33 s and 1.8 GB at ``-O0``.)
 - **Safety.** The helper compiles into a private temporary directory and publishes by
   atomic rename (library first, then a JSON record with its SHA-256 and its identity:
   size, modification time in ns, inode and device, which the rename keeps), so
@@ -53,6 +56,11 @@ __all__ = ["default_directory", "disk_key", "load", "publish", "schedule"]
 FORMAT = 1
 #: Compiler flags (see the module docstring for the choice of -O1).
 CFLAGS = ("-O1", "-fPIC", "-shared")
+#: Generated C larger than this [bytes] is compiled with :data:`CFLAGS_LARGE` instead:
+#: ``-O1``'s compile time grows faster than the source (4.6 MB: 20 s; 13.6 MB: 145 s), and
+#: the large structures (refinement grown to 16+ slots per interval) are rare.
+O1_MAX_SOURCE = 10_000_000
+CFLAGS_LARGE = ("-O0", "-fPIC", "-shared")
 _LOCK_AGE = 900.0  # [s] a lock older than this is taken to be left by a dead helper
 _SOURCES = ("nlp.py", "basis.py", "compiled.py")  # the modules that define the NLP and its layout
 
@@ -191,8 +199,9 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
             finally:
                 os.chdir(cwd)
             cc = os.environ.get("CC", "cc")
+            flags = CFLAGS if (tmp / "wmr_nlp.c").stat().st_size <= O1_MAX_SOURCE else CFLAGS_LARGE
             subprocess.run(
-                [cc, *CFLAGS, str(tmp / "wmr_nlp.c"), "-o", str(tmp / "wmr_nlp.so"), "-lm"],
+                [cc, *flags, str(tmp / "wmr_nlp.c"), "-o", str(tmp / "wmr_nlp.so"), "-lm"],
                 check=True,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
@@ -202,7 +211,7 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
                 "key": json.loads(json.dumps(list(key), default=list)),
                 "sha256": _sha256(tmp / "wmr_nlp.so"),
                 "identity": _identity(tmp / "wmr_nlp.so"),
-                "cflags": list(CFLAGS),
+                "cflags": list(flags),
             }
             (tmp / "record.json").write_text(json.dumps(record))
             os.replace(tmp / "wmr_nlp.so", directory / f"{stem}.so")  # library first, then its record
