@@ -13,12 +13,12 @@ Run: ``python examples/realtime_loop.py [scenario] [controller]`` (default: pape
 
 from __future__ import annotations
 
-import math
 import sys
 
 import numpy as np
 
 from wmr_adrc.realtime import RealtimeController
+from wmr_adrc.robot import cos_sin
 from wmr_adrc.robot.signals import signal_value
 from wmr_adrc.scenario import load_scenario
 from wmr_adrc.simulation import kernel as K
@@ -92,8 +92,7 @@ def realtime_loop(scenario, controller: str = "fbadrc", *, outliers: dict | None
                 y,
                 th,
                 v,
-                math.cos(th),
-                math.sin(th),
+                *cos_sin(th),  # the kernel's cos, sin of the heading (bit for bit)
                 t + j * dt,
                 dt,
                 cmd.accel,

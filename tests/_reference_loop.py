@@ -1,6 +1,7 @@
 """The closed loop written again in plain numpy, from the paper, for the pinned tests.
 
-Nothing here calls the library's laws, observer, decoupling, plant or metrics: the
+Nothing here calls the library's laws, observer, decoupling, plant or metrics (only its
+``cos_sin`` of the measured heading, below): the
 reference is a polynomial evaluated with numpy, the ESO the current-form observer in
 closed form (l1 = 1 - beta^3, l2 = 3/(2T)(1 - beta)^2(1 + beta), l3 = (1 - beta)^3/T^2),
 the laws (23), (57)-(59) and (45)-(47), B_r^-1 (16) with the floor or damped
@@ -16,6 +17,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from wmr_adrc.robot.trig import cos_sin
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,9 @@ def reference_loop(w: World, initial: dict, controller: str):
     for i in range(N):
         t = i * T
         x, y, th = s[0], s[1], s[2]
-        c, sn = math.cos(th), math.sin(th)
+        # the measured heading's cos, sin as every compiled loop takes them (one primitive, not
+        # a law: FSMC's sign() chattering at v ~ 0 turns a last-bit difference into another run)
+        c, sn = cos_sin(th)
         r = [poly(ref[a], t, d) for d in range(3) for a in ("x", "y")]  # x_d, y_d, x_d', y_d', x_d'', y_d''
         hx = zx + L * (x - zx[0])  # current correction with y_k
         hy = zy + L * (y - zy[0])

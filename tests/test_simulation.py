@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 
 from conftest import CALM, NO_SLIP, build
 from wmr_adrc.realtime import RealtimeController
-from wmr_adrc.robot import uncertain_velocity
+from wmr_adrc.robot import cos_sin, uncertain_velocity
 from wmr_adrc.simulation import simulate
 from wmr_adrc.simulation.metrics import metrics_from_series
 from wmr_adrc.simulation.setup import initial_condition
@@ -105,8 +105,7 @@ def test_stateful_controller_reproduces_the_kernel(paper, controller):
             y,
             th,
             v,
-            np.cos(th),
-            np.sin(th),
+            *cos_sin(th),  # the kernel's cos, sin of the heading
             t,
             paper.dt,
             u1,

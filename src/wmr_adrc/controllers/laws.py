@@ -19,6 +19,7 @@ from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
 from wmr_adrc.jit import layout, njit
 from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
 from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
+from wmr_adrc.robot.trig import cos_sin
 
 #: Controller kinds (the ``controllers`` list of a scenario) and their codes ``cp[CP.kind]``.
 KIND = layout("KIND", "fbtc fsmc fbadrc")
@@ -335,7 +336,8 @@ def controller_step(
 
     :func:`controller_step_cs` with the measured heading's cos and sin computed here.
     """
-    controller_step_cs(cp, cs, mx, my, np.cos(mth), np.sin(mth), ref, v_prev, w_prev, obs, zh, work, out, wr, wl)
+    c, s = cos_sin(mth)
+    controller_step_cs(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl)
 
 
 @njit(cache=True, inline="always")

@@ -49,6 +49,7 @@ import numpy as np
 from wmr_adrc.controllers.laws import OUT, controller_step_cs
 from wmr_adrc.jit import njit
 from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
+from wmr_adrc.robot.trig import cos_sin
 
 COLUMNS = (
     "t",
@@ -203,8 +204,7 @@ def measure(qvel: np.ndarray, th: float, pp: np.ndarray, row: np.ndarray) -> Non
     r = pp[PP_R]
     b = pp[PP_B]
     iv = int(pp[PP_VW_R])
-    c = np.cos(th)
-    s = np.sin(th)
+    c, s = cos_sin(th)
     vx = qvel[0]
     vy = qvel[1]
     v_fwd = vx * c + vy * s
@@ -396,14 +396,15 @@ def closed_loop(
             mx += noise[k, 0]
             my += noise[k, 1]
             mth += noise[k, 2]
+        c_m, s_m = cos_sin(mth)
         # the previous command as sent (v, w) starts the actuator stage's rate limit
         controller_step_cs(
             cp,
             cs,
             mx,
             my,
-            np.cos(mth),
-            np.sin(mth),
+            c_m,
+            s_m,
             ref[k],
             out[OUT.v],
             out[OUT.u2],

@@ -53,6 +53,7 @@ from wmr_adrc.realtime.buffer import (
     ST_THETA,
     ST_TPREV,
 )
+from wmr_adrc.robot.trig import cos_sin
 from wmr_adrc.settings import Scenario
 
 #: measured |x|, |y| [m] or |theta| [rad] at or beyond this is treated like a non-finite value
@@ -260,8 +261,7 @@ def rt_update(
         cs[0] = v_next
     if advanced:
         # time advanced: propagate the ESO open loop with the held command, y = C z
-        c = np.cos(st[ST_THETA])
-        s = np.sin(st[ST_THETA])
+        c, s = cos_sin(st[ST_THETA])
         a1, a2 = apply_decoupling_cs(c, s, v, u1, w)
         observer_update(Phi, gnu, gy, 0, cs, 1, a1, cs[1], work)
         observer_update(Phi, gnu, gy, 1, cs, 1 + n, a2, cs[1 + n], work)

@@ -11,6 +11,7 @@ from wmr_adrc.robot.kinematics import (
 from wmr_adrc.robot.params import Robot, RobotParams, Slip, SlipParams
 from wmr_adrc.robot.plant import plant_rhs, rk4_step
 from wmr_adrc.robot.signals import WIND_60, Signal
+from wmr_adrc.robot.trig import cos_sin
 
 __all__ = [
     "WIND_60",
@@ -20,6 +21,7 @@ __all__ = [
     "Slip",
     "SlipParams",
     "body_to_wheels",
+    "cos_sin",
     "flat_acceleration",
     "ideal_rhs",
     "nonholonomic_residual",

@@ -43,6 +43,7 @@ from wmr_adrc.robot.signals import (
     table_rate,
     table_value,
 )
+from wmr_adrc.robot.trig import cos_sin
 
 #: Float simulation parameters ``sp`` (float64[len(SP)]).
 SP = layout(
@@ -247,14 +248,12 @@ def closed_loop(
             my = hist[rslot, 1]
             mth = hist[rslot, 2]
         # ---- controller sample (a perfect sensor measures the true heading: reuse its cos, sin)
-        cth = np.cos(th)
-        sth = np.sin(th)
+        cth, sth = cos_sin(th)
         if mth == th:
             c_m = cth
             s_m = sth
         else:
-            c_m = np.cos(mth)
-            s_m = np.sin(mth)
+            c_m, s_m = cos_sin(mth)
         rk = ref[k]
         # encoders: the wheels turn exactly at the command in this model (slip (25) moves the
         # body, not the wheels); their mean speeds over the last sample, v ramping by (13)
@@ -345,8 +344,7 @@ def closed_loop(
         d0y = table_value(sigy, dtab, ny0, k, DT.sin0, t)
         for j in range(n_sub):
             if j > 0:
-                cth = np.cos(th)
-                sth = np.sin(th)
+                cth, sth = cos_sin(th)
             tj = t + j * dt
             cm = dt_stage(j)
             dmx = table_value(sigx, dtab, 0, k, cm, tj + 0.5 * dt)  # signal_value(sigx, tj + dt/2)
