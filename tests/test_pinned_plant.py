@@ -79,7 +79,7 @@ def test_wheel_maps_and_ideal_kinematics_are_1_to_4():
     assert nonholonomic_residual(0.3, -0.2, th) == pytest.approx(0.3 * math.sin(th) + 0.2 * math.cos(th), rel=1e-15)
 
 
-@pytest.mark.parametrize("delta", [0.0, 1e-3, -0.04, 0.2, -0.25, 0.2500001, 0.9, -2.0])
+@pytest.mark.parametrize("delta", [0.0, 1e-3, -0.015625, 0.015625, 0.0156251, -0.04, 0.2, -0.25, 0.2500001, 0.9, -2.0])
 def test_rotate_is_angle_addition(delta):
     th = 1.1
     got = rotate(th, math.cos(th), math.sin(th), delta)

@@ -71,6 +71,8 @@ def rk4_step(
 
 #: |delta| up to which :func:`rotate` uses its series (beyond: libm cos/sin of theta + delta)
 ROTATE_SERIES_MAX = 0.25
+#: |delta| up to which the short series suffices (2^-6: w up to 31 rad/s at h = 1 ms)
+ROTATE_SHORT_MAX = 0.015625
 
 
 @njit(cache=True, inline="always")
@@ -80,12 +82,18 @@ def rotate(th: float, c0: float, s0: float, delta: float) -> tuple[float, float]
     An RK4 stage turns the heading by a small angle (delta = h theta'/2 or h theta'),
     so the angle-addition formula with Taylor series of cos and sin of delta replaces
     two libm calls: the series is cut after delta^12 (cos) and delta^11 (sin), whose
-    remainders are below 1e-17 for |delta| <= 0.25. Larger turns (w beyond 500 rad/s
-    at h = 1 ms) fall back to libm.
+    remainders are below 1e-17 for |delta| <= 0.25; for the common small turns,
+    |delta| <= 2^-6, after delta^6 and delta^7 (remainders below 9e-20 and 2e-22: the
+    same bound, ~5 % of a paper sample saved). Larger turns (w beyond 500 rad/s at
+    h = 1 ms) fall back to libm.
     """
     if abs(delta) > ROTATE_SERIES_MAX:
         return np.cos(th + delta), np.sin(th + delta)
     d2 = delta * delta
+    if abs(delta) <= ROTATE_SHORT_MAX:
+        cd = 1.0 + d2 * (-1.0 / 2 + d2 * (1.0 / 24 + d2 * (-1.0 / 720)))
+        sd = delta * (1.0 + d2 * (-1.0 / 6 + d2 * (1.0 / 120 + d2 * (-1.0 / 5040))))
+        return c0 * cd - s0 * sd, s0 * cd + c0 * sd
     cd = 1.0 + d2 * (
         -1.0 / 2 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320 + d2 * (-1.0 / 3628800 + d2 / 479001600))))
     )
