@@ -6,7 +6,7 @@ with its output fed back into its next input (the same dependency chain as in th
 loop, so the compiler can neither hoist nor drop the work):
 
 - measurement: the sensor ring buffer and noise rows (perfect sensor: the true pose);
-- plant: cos/sin of the heading and the RK4 substeps of (24)+(13);
+- plant: cos/sin of the heading (cos_sin) and the RK4 substeps of (24)+(13);
 - disturbance: the table reads of Delta_x, Delta_y at the RK4 stage times and rates;
 - observer: the two channels' ESO estimate and update (37)-(41);
 - law: FBADRC (45)-(46), B_r^-1 (47) and B_r u;
@@ -35,6 +35,7 @@ from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
 from wmr_adrc.robot.kinematics import body_to_wheels, flat_acceleration_cs
 from wmr_adrc.robot.plant import rk4_step_dist
 from wmr_adrc.robot.signals import DT, SIG, dt_stage, table_rate, table_value
+from wmr_adrc.robot.trig import cos_sin
 from wmr_adrc.simulation import kernel as K
 from wmr_adrc.simulation.kernel import SI, SP
 
@@ -71,7 +72,7 @@ def stage_plant(N, n_sub, dt, mu_t, mu_s, mu_w):
     x, y, th, v = 0.0, 0.0, 0.5, 0.6
     for _ in range(N):
         for _j in range(n_sub):
-            c, s = np.cos(th), np.sin(th)
+            c, s = cos_sin(th)
             x, y, th, v = rk4_step_dist(
                 x, y, th, v, c, s, dt, 0.01, 0.3, mu_t, mu_s, mu_w, 0.1, 0.2, 0.1, 0.2, 0.1, 0.2
             )

@@ -39,13 +39,65 @@ def test_within_one_ulp_of_libm_and_mostly_equal(scale):
 
 
 def test_near_multiples_of_half_pi():
-    """Where the reduction cancels most bits: x next to k pi/2 (the second and third rounds)."""
-    k = np.arange(-60_000, 60_001)
+    """Where the reduction cancels most bits: x next to k pi/2, every k up to 1e5 rad.
+
+    There the argument loses up to ~70 bits, so the second and third rounds of the
+    reduction (pi/2 to 118 and 151 bits) decide the result: with them it matches glibc's
+    bit for bit on all but 2 of these 509,000 values (measured; without the third round 18
+    differ, without the second the error is ~4e9 ulps).
+    """
+    k = np.arange(-63_662, 63_663)
     base = (math.pi / 2) * k
-    xs = np.concatenate([base, np.nextafter(base, np.inf), np.nextafter(base, -np.inf)])
+    up = np.nextafter(base, np.inf)
+    xs = np.concatenate([base, up, np.nextafter(base, -np.inf), np.nextafter(up, np.inf)])
     xs = xs[np.abs(xs) < COS_SIN_MAX]
-    worst, _ = _ulps(xs)
+    worst, differ = _ulps(xs)
     assert worst <= 1.0
+    assert differ * 2 * len(xs) <= 5
+
+
+def test_beyond_the_reduction_range_is_libm():
+    xs = np.exp(np.random.default_rng(5).uniform(math.log(COS_SIN_MAX), math.log(1e15), 300))
+    for x in np.concatenate([xs, -xs, [COS_SIN_MAX, -COS_SIN_MAX]]):
+        assert cos_sin(x) == (math.cos(x), math.sin(x))
+
+
+def test_it_is_the_inlined_port_not_libm():
+    """The module's claim: its own polynomials (within 1 ulp, not always glibc's last bit)."""
+    _, differ = _ulps(np.random.default_rng(11).uniform(-3.0, 3.0, 100_000))
+    assert differ > 0.01
+
+
+@pytest.mark.skipif(np.finfo(np.longdouble).nmant < 63, reason="needs an 80-bit or wider long double")
+def test_rounding_against_long_double():
+    """Error against the long-double sin/cos (64-bit mantissa: the truth to ~1e-19), in ulps.
+
+    fdlibm's kernels with the reduction's tail round within 0.77 ulp here, and above half
+    an ulp in 2.8 % of angles (measured on these points; glibc: 0.51 and 0.1 %). Dropping
+    the tail's 0.5 z y term, or its sign, gives 0.90-0.96 ulp and 4.2-4.5 %.
+    """
+    rng = np.random.default_rng(1)
+    xs = np.concatenate(
+        [rng.uniform(-40, 40, 300_000), (math.pi / 2) * np.arange(1, 30_000) + rng.uniform(-1e-3, 1e-3, 29_999)]
+    )
+    c, s = _many(xs)
+    worst = 0.0
+    above = 0
+    for got, want in ((c, np.cos(xs.astype(np.longdouble))), (s, np.sin(xs.astype(np.longdouble)))):
+        err = np.abs((got.astype(np.longdouble) - want) / np.spacing(np.abs(got))).astype(float)
+        worst = max(worst, float(err.max()))
+        above += int(np.sum(err > 0.5))
+    assert worst <= 0.85
+    assert above / (2 * len(xs)) < 0.035
+
+
+@njit(cache=False)
+def _many(xs):
+    c = np.empty_like(xs)
+    s = np.empty_like(xs)
+    for i in range(len(xs)):
+        c[i], s[i] = cos_sin(xs[i])
+    return c, s
 
 
 def test_symmetry_zero_tiny_and_non_finite():
