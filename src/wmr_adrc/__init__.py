@@ -19,7 +19,7 @@ checks every import, at the top of a module or inside a function):
 1. ``errors``        the error hierarchy
 2. ``validation``    settings checks (one-line errors naming the key)
 3. ``jit``           compiled kernels with a cache that is never stale
-4. ``robot``         wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, robot settings
+4. ``robot``         wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, robot settings, cos_sin
 5. ``flatness``      flat outputs (10)-(12), decoupling matrix B_r (15)
 6. ``trajectories``  references: flat outputs and derivatives at any time
 7. ``observers``     extended state observers (35)-(41), discretised

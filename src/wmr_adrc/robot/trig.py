@@ -92,19 +92,19 @@ def cos_sin(x: float) -> tuple[float, float]:
     fn = np.rint(x * _INVPIO2)
     r = x - fn * _PIO2_1
     w = fn * _PIO2_1T
-    y0 = r - w
+    y0 = r - w  # first round: pi/2 to 85 bits
     if abs(y0) < ax * 1.52587890625e-05:  # lost more than 16 bits to cancellation: 2nd round (118 bits)
         t = r
         w = fn * _PIO2_2
         r = t - w
         w = fn * _PIO2_2T - ((t - r) - w)
-        y0 = r - w
+        y0 = r - w  # second round
         if abs(y0) < ax * 1.7763568394002505e-15:  # more than 49 bits: 3rd round (151 bits)
             t = r
             w = fn * _PIO2_3
             r = t - w
             w = fn * _PIO2_3T - ((t - r) - w)
-            y0 = r - w
+            y0 = r - w  # third round
     y1 = (r - y0) - w
     s = _kernel_sin(y0, y1)
     c = _kernel_cos(y0, y1)
