@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -16,6 +17,7 @@ import pytest
 from wmr_adrc.batch import load_study, read_results, run_study, run_variants, study_from_table
 from wmr_adrc.batch.chunk import METRIC_COLUMNS
 from wmr_adrc.batch.overrides import apply_overrides
+from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.cli.main import main
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.scenario import load_scenario, scenario_from_dict, scenario_to_dict
@@ -116,7 +118,6 @@ def test_local_engine_builds_on_the_calling_thread_and_runs_kernels_on_the_pool(
     import threading
 
     import wmr_adrc.batch.executors as ex_mod
-    from wmr_adrc.batch.variants import VariantBuilder
 
     seen: dict = {"build": set(), "kernel": set()}
     build, run_piece = VariantBuilder.build, ex_mod.run_piece
@@ -161,6 +162,33 @@ def test_pieces_of_one_chunk_on_many_threads_give_the_same_table(short, tmp_path
     one = run_study(st, tmp_path / "one", workers=1, figures=False).table
     monkeypatch.setattr(ex_mod, "PIECE_STEPS", 1)
     assert run_study(st, tmp_path / "many", workers=3, figures=False).table.equals(one)
+
+
+def test_the_builder_hands_the_gil_to_a_thread_whose_piece_ended(short, tmp_path, monkeypatch):
+    """Each piece counts itself done off the GIL; the builder, between two variants, sees
+    the count move and yields the GIL (time.sleep(0)) at most once per piece ended."""
+    import wmr_adrc.batch.executors as ex_mod
+    from wmr_adrc.batch.chunk import build_chunk
+    from wmr_adrc.batch.driver import run_piece
+
+    st = study_from_table(_study(short, RANDOM))
+    calls = []
+    bc = build_chunk(st, VariantBuilder(st.base, st.base_dir, st.controllers), 0, lambda: calls.append(1))
+    assert len(calls) == len(bc.variants)  # once after each variant built
+    ended = np.zeros(1, np.int64)
+    res = bc.packed.results()
+    pieces = bc.packed.pieces(1)
+    for p in pieces:
+        run_piece(bc.packed, res, *p, ended)
+    assert ended[0] == len(pieces) == bc.packed.n
+
+    one = run_study(st, tmp_path / "one", workers=1, figures=False).table
+    sleeps = []
+    monkeypatch.setattr(ex_mod, "time", types.SimpleNamespace(sleep=sleeps.append))
+    monkeypatch.setattr(ex_mod, "PIECE_STEPS", 1)  # every run a piece: many ends while building
+    many = run_study(st, tmp_path / "many", workers=2, figures=False).table
+    assert many.equals(one)
+    assert set(sleeps) <= {0} and len(sleeps) <= st.n_runs
 
 
 def test_seed_reproducible_and_worker_independent(short, tmp_path):
@@ -391,7 +419,6 @@ def test_categorical_and_list_values(short, tmp_path):
 def test_variants_reuse_the_base_sections_they_do_not_vary(short):
     """A variant validates only the sections it varies: the others are the base's very objects;
     a varied one is built (and checked) again, with the scenario's message when refused."""
-    from wmr_adrc.batch.variants import VariantBuilder
 
     b = VariantBuilder(scenario_to_dict(short), short.base_dir, CTRLS, scenario=short)
     var = b.build({"slip.mu_t": 0.2, "disturbance.x.amplitude": 1.0})

@@ -8,6 +8,7 @@ the GIL: variants built and packed), :func:`run_built` (the kernels, off the GIL
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,14 +71,22 @@ class RanChunk:
     series: dict  # run -> decimated series of the recorded kinematic runs
 
 
-def build_chunk(study: Study, builder: VariantBuilder, chunk: int) -> BuiltChunk:
-    """Build and pack one chunk's variants (Python: holds the GIL)."""
+def build_chunk(
+    study: Study, builder: VariantBuilder, chunk: int, between: Callable[[], None] | None = None
+) -> BuiltChunk:
+    """Build and pack one chunk's variants (Python: holds the GIL); ``between()`` after each variant."""
     vpc = study.variants_per_chunk
     v0 = chunk * vpc
     variants = range(v0, min(study.n_variants, v0 + vpc))
     values = study.variant_values(variants, _draws(study))
     nc = len(study.controllers)
-    built = [builder.build(study.overrides(vals)) for vals in values]
+    if between is None:
+        built = [builder.build(study.overrides(vals)) for vals in values]
+    else:
+        built = []
+        for vals in values:
+            built.append(builder.build(study.overrides(vals)))
+            between()
     runs = [(var, c) for var in built if isinstance(var, Variant) for c in range(nc)]
     return BuiltChunk(chunk=chunk, variants=variants, values=values, built=built, packed=pack_runs(runs))
 

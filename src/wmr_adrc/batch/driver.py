@@ -46,6 +46,7 @@ def run_many(
     M: np.ndarray,
     lo: int,
     hi: int,
+    ended: np.ndarray,
 ) -> None:
     """Run closed loops ``lo <= i < hi`` of the ``SP.shape[0]`` packed, run i filling ``M[i]`` (float64[len(kernel.M)]).
 
@@ -53,7 +54,9 @@ def run_many(
     ``SIGY[i]``; the shared arrays by index: reference ``REF[ref_id[i]]``, disturbance
     table ``DTAB[dtab_id[i]]``, sensor noise ``NOISE[noise_id[i], :noise_rows[i]]``
     (0 rows: noise-free), observer ``O*[obs_id[i]]``. Each run is one call of
-    :func:`~wmr_adrc.simulation.kernel.run_closed_loop`, metrics only.
+    :func:`~wmr_adrc.simulation.kernel.run_closed_loop`, metrics only. ``ended[0]`` (int64)
+    is incremented at the end, still off the GIL: the batch builder reads it to hand the
+    GIL over at once to a thread whose piece is done (see ``executors.local_chunks``).
     """
     rec = np.zeros((0, len(K.REC)))
     for i in range(lo, hi):
@@ -72,6 +75,7 @@ def run_many(
             rec,
             M[i],
         )
+    ended[0] += 1  # unsynchronised: a lost increment still changes the value the reader saw
 
 
 def _stack(arrays: list, fill: float = 0.0) -> np.ndarray:
@@ -102,7 +106,7 @@ class Packed:
         """One zeroed metric array per group, for :func:`run_piece` to fill."""
         return [np.zeros((idx.size, len(K.M))) for idx, _ in self.groups]
 
-    def pieces(self, size: int) -> list:
+    def pieces(self, size: int) -> list[tuple[int, int, int]]:
         """``(group, lo, hi)``: the runs in ranges of at most ``size``, as even as they go."""
         out = []
         for g, (idx, _) in enumerate(self.groups):
@@ -129,10 +133,11 @@ def pack_runs(runs: list) -> Packed:
     return Packed(n=len(runs), groups=groups)
 
 
-def run_piece(packed: Packed, results: list, g: int, lo: int, hi: int) -> None:
+def run_piece(packed: Packed, results: list, g: int, lo: int, hi: int, ended: np.ndarray | None = None) -> None:
     """Runs ``lo:hi`` of group ``g`` into ``results[g]`` (see :meth:`Packed.pieces`); the GIL is released
-    inside :func:`run_many`, so pieces of one chunk run on several threads at once."""
-    run_many(*packed.groups[g][1], results[g], lo, hi)
+    inside :func:`run_many`, so pieces of one chunk run on several threads at once; ``ended``:
+    see :func:`run_many` (None: a private counter)."""
+    run_many(*packed.groups[g][1], results[g], lo, hi, np.zeros(1, np.int64) if ended is None else ended)
 
 
 def run_packs(packed: Packed) -> np.ndarray:

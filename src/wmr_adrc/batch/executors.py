@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import TYPE_CHECKING, Any
@@ -78,13 +79,26 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
     every build: a core idled for a build's length in each round. Here the kernels never
     wait for a build: ``workers + 1`` built chunks are kept in flight (memory stays
     O(workers x chunk)), each chunk's runs in pieces of :data:`PIECE_STEPS` (so the study's
-    last chunks keep every thread busy too). (Releasing the GIL after each variant built,
-    ``time.sleep(0)``, so that a thread whose piece ended need not wait for the switch
-    interval, was measured slower: each call hands this thread's core to a kernel thread,
-    and the builder's own CPU time a variant grew from ~111 to ~148 us.)
+    last chunks keep every thread busy too). A thread whose piece ended needs the GIL to
+    take the next one; the builder would keep it for up to the 5 ms switch interval, so
+    the kernels count their ended pieces off the GIL (``run_many``'s ``ended``) and the
+    builder, between two variants, releases the GIL (``time.sleep(0)``) only when that
+    count moved. (Releasing it after every variant was measured slower: each call hands
+    this thread's core to a kernel thread, and the builder's own CPU time a variant grew
+    from ~111 to ~148 us.)
     """
     builder = VariantBuilder(study.base, study.base_dir, study.controllers)
     ex = ThreadPoolExecutor(max_workers=workers)
+    ended = np.zeros(1, np.int64)  # pieces done, counted by the kernels off the GIL
+    seen = [0]
+
+    def hand_over() -> None:
+        # a piece ended since the last look: its thread wants the GIL back to take the next
+        # piece; release it now rather than make it wait out the 5 ms switch interval
+        if ended[0] != seen[0]:
+            seen[0] = int(ended[0])
+            time.sleep(0)
+
     try:
         inflight: dict = {}  # chunk -> (built chunk, its groups' metric arrays, kernel futures, extras)
         it = iter(todo)
@@ -93,10 +107,10 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
             chunk = next(it, None)
             if chunk is None:
                 return False
-            bc = build_chunk(study, builder, chunk)
+            bc = build_chunk(study, builder, chunk, hand_over)
             res = bc.packed.results()
             pieces = bc.packed.pieces(_piece_runs(bc.packed)) if bc.packed.n else []
-            futs = [ex.submit(run_piece, bc.packed, res, *p) for p in pieces]
+            futs = [ex.submit(run_piece, bc.packed, res, g, lo, hi, ended) for g, lo, hi in pieces]
             extras = ex.submit(run_extras, study, bc) if has_extras(study, bc) else None
             inflight[chunk] = (bc, res, futs, extras)
             return True
