@@ -50,30 +50,9 @@ def test_shortcut_same_as_testing_every_sample_on_the_paper_routes():
     a, b = np.array(problem.start[:2]), np.array(problem.goal[:2])
     grid = G.OccupancyGrid(problem, a, b, extra=0.03)
     rays = G.class_obstacles(problem)
-    ns = 1 << len(rays)
     # the raw grid routes of every class, as class_routes finds them before shortcutting
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    r_, c_, w_ = grid.edges
-    xy = np.stack([grid.gx.ravel(), grid.gy.ravel()], axis=1)
-    mask = G.crossings(problem, xy[r_], xy[c_], rays)
-    st = np.arange(ns)
-    nn = xy.shape[0] * ns
-    rows = (r_[:, None] * ns + st[None, :]).ravel()
-    cols = (c_[:, None] * ns + (st[None, :] ^ mask[:, None])).ravel()
-    lifted = coo_matrix((np.repeat(w_, ns), (rows, cols)), shape=(nn, nn)).tocsr()
-    ia, ib = grid.nearest(a), grid.nearest(b)
-    dist, pred = dijkstra(lifted, directed=False, indices=ia * ns, return_predecessors=True)
     routes = 0
-    for sgn in range(ns):
-        end = ib * ns + sgn
-        if not np.isfinite(dist[end]):
-            continue
-        chain = [end]
-        while chain[-1] != ia * ns:
-            chain.append(int(pred[chain[-1]]))
-        poly = np.vstack([a, xy[np.array(chain[::-1]) // ns], b])
+    for _, poly in G.grid_routes(problem, grid, a, b, rays):
         for guard in (0.0, 0.5 * grid.extra):
             assert np.array_equal(
                 G._shortcut(problem, poly, grid.h, guard), shortcut_reference(problem, poly, grid.h, guard)

@@ -25,6 +25,7 @@ __all__ = [
     "collides",
     "crossings",
     "end_turns",
+    "grid_routes",
     "gap_midlines",
     "grid_path",
     "initial_guess",
@@ -512,19 +513,15 @@ def signature(problem: PlanningProblem, poly: np.ndarray, rays: list[int]) -> in
     return int(np.bitwise_xor.reduce(crossings(problem, poly[:-1], poly[1:], rays)))
 
 
-def class_routes(
-    problem: PlanningProblem, a: np.ndarray, b: np.ndarray, rays: list[int], grid: OccupancyGrid | None = None
-) -> list:
-    """The shortest grid route of every class from a to b: ``[(signature, length, polyline, carved)]``, shortest first.
+def grid_routes(
+    problem: PlanningProblem, g: OccupancyGrid, a: np.ndarray, b: np.ndarray, rays: list[int]
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The shortest grid route of every reachable class, before shortcutting: ``[(nodes, polyline)]``.
 
     Dijkstra on the grid lifted to (node, crossing parities): 2^len(rays) copies of the
-    grid, an edge changing the parities of the rays it crosses. Polylines are shortcut
-    (line of sight, guarded) and keep their class (a shortcut that would change it is
-    not taken); ``carved``: the route uses nodes the grid's ``carve`` freed.
+    grid, an edge changing the parities of the rays it crosses; ``polyline`` is
+    ``[a, the nodes' points, b]``.
     """
-    g = grid or OccupancyGrid(problem, a, b)
-    if g.flat_free.size == 0:
-        return []
     ns = 1 << len(rays)
     r_, c_, w_ = g.edges
     xy = np.stack([g.gx.ravel(), g.gy.ravel()], axis=1)
@@ -545,8 +542,24 @@ def class_routes(
         while chain[-1] != ia * ns:
             chain.append(int(pred[chain[-1]]))
         nodes = np.array(chain[::-1]) // ns
-        cells = xy[nodes]
-        poly = np.vstack([a, cells, b])
+        out.append((nodes, np.vstack([a, xy[nodes], b])))
+    return out
+
+
+def class_routes(
+    problem: PlanningProblem, a: np.ndarray, b: np.ndarray, rays: list[int], grid: OccupancyGrid | None = None
+) -> list:
+    """The shortest grid route of every class from a to b: ``[(signature, length, polyline, carved)]``, shortest first.
+
+    The routes of :func:`grid_routes`, shortcut
+    (line of sight, guarded) and keep their class (a shortcut that would change it is
+    not taken); ``carved``: the route uses nodes the grid's ``carve`` freed.
+    """
+    g = grid or OccupancyGrid(problem, a, b)
+    if g.flat_free.size == 0:
+        return []
+    out = []
+    for nodes, poly in grid_routes(problem, g, a, b, rays):
         short = _shortcut(problem, poly, g.h, max(0.5 * g.extra, 0.0))
         sig, sig_short = signature(problem, poly, rays), signature(problem, short, rays)
         if sig_short != sig:
