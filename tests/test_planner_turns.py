@@ -91,3 +91,52 @@ def test_reversed_goal_matches_multistart(reversed_plan):
     right_side = plan(REVERSED, via=[(-1.693, 2.661)]).report.cost  # left of c1, then up the right wall: left
     assert right_side > 1.04 * over_top
     assert reversed_plan.report.cost <= 1.01 * min(over_top, right_side)
+
+
+def door(gap: float) -> PlanningProblem:
+    """The paper room cut at y = 3 by two benches, with a door of width ``gap`` [m] at x = 2."""
+    from wmr_adrc.planning import paper_problem
+
+    obs = (
+        RectangleObstacle(-1.0, 2.0 - gap / 2, 2.9, 3.1, name="left bench"),
+        RectangleObstacle(2.0 + gap / 2, 5.0, 2.9, 3.1, name="right bench"),
+    )
+    return paper_problem(obstacles=obs, clearance=0.2, start=(0.5, 0.5, math.radians(45.0)))
+
+
+def test_a_single_class_descends_from_its_straight_guess_first():
+    """The 0.5 m door: one class, reaching the goal 140 deg off its heading, so guessed along an arc.
+
+    With no classes to rank, the planner descends from the straight guess (2 solves, 82
+    IPOPT iterations; from the arc guess the passage slid between the collocation points:
+    4 solves, 429 iterations, cost 0.05 % higher).
+    """
+    from wmr_adrc.planning.guess import candidate_guesses
+    from wmr_adrc.trajectories.bspline import clamped_knots
+
+    problem, options = door(0.5), PlannerOptions()
+    (cand,) = candidate_guesses(problem, options, clamped_knots(1.0, options.intervals, options.degree))
+    assert cand.turns == ("", "right") and cand.base is not None
+    rep = plan(problem).report
+    assert rep.status == "solved" and len(rep.routes) == 1 and "turns" not in rep.routes[0]
+    assert rep.rounds <= 2 and rep.iterations < 150
+    assert rep.worst_penetration <= options.penetration_tolerance
+
+
+def test_a_single_class_falls_back_to_its_arc_guess(monkeypatch):
+    """When the descent from the straight guess fails, the class descends from its arc guess."""
+    import wmr_adrc.planning.planner as planner
+
+    real, seen = planner._descend, []
+
+    def failing_straight(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, *args, **kw):
+        seen.append(cand.turns)
+        att = real(problem, options, cache, knots_tau, knots_t, lbx, ubx, cand, *args, **kw)
+        if not any(cand.turns):
+            att.status = "failed"
+        return att
+
+    monkeypatch.setattr(planner, "_descend", failing_straight)
+    rep = plan(door(0.5)).report
+    assert seen == [("", ""), ("", "right")]
+    assert rep.status == "solved" and rep.routes[0]["turns"] == ["", "right"]

@@ -451,6 +451,14 @@ def end_turns(
     return (names[0], names[1]), np.vstack([first, full[ia : ib + 1], last])
 
 
+def straight_guess(problem: PlanningProblem, options: PlannerOptions, knots: np.ndarray, cand: Candidate) -> Candidate:
+    """The guess of ``cand``'s class along its route before :func:`end_turns` replaced its ends by arcs."""
+    assert cand.base is not None
+    c, s0, s1 = route_guess(problem, options, knots, cand.base)
+    out = Candidate(c, s0, s1, cand.guess, cand.signature, cand.length, cand.base)
+    return _mark_pinched(problem, [out])[0]
+
+
 def _mark_pinched(problem: PlanningProblem, cands: list) -> list:
     """Set ``tight`` on the candidates whose route passes a pinch; returns them."""
     pairs = pinch_pairs(problem)

@@ -20,6 +20,7 @@ from wmr_adrc.planning.guess import (
     pinched,
     route_guess,
     sides,
+    straight_guess,
 )
 from wmr_adrc.planning.nlp import DEFAULT_CACHE, SPARE_SLOTS, SolverCache, nlp_params, solve_once, structure
 from wmr_adrc.planning.problem import PlannerOptions, PlanningProblem, Room
@@ -219,8 +220,17 @@ def plan(
     runs: list[_Descent] = []
     screened: list = []
     coarse = options
+    arc_guess = None  # a single class's guess along end turns, tried if its straight guess fails
     if len(cands) == 1:  # nothing to choose between: the full descent at once
-        screened.append((_entry(problem, options, cands[0]), None, cands[0]))
+        cand = cands[0]
+        if any(cand.turns) and cand.base is not None:
+            # with no classes to rank, from the guess that reverses at its lead point first
+            # (the arcs rank classes and rescue descents that fail): the 0.5 m door's route
+            # reaches its goal 140 deg off the goal heading; from the arc guess the passage
+            # slid between the collocation points round after round, 4 rounds and 429 IPOPT
+            # iterations, against 2 and 82 from the straight one
+            arc_guess, cand = cand, straight_guess(problem, options, knots_tau, cand)
+        screened.append((_entry(problem, options, cand), None, cand))
     else:
         if options.collocation_per_interval > SCREEN_COLLOCATION:
             coarse = replace(options, collocation_per_interval=SCREEN_COLLOCATION)
@@ -279,6 +289,11 @@ def plan(
             runs.append(again)
             if again.status == "solved":
                 att = again
+        if arc_guess is not None and att.status != "solved":  # the single class from its arc guess
+            again = _descend(problem, options, cache, knots_tau, knots_t, lbx, ubx, arc_guess, options.max_rounds)
+            runs.append(again)
+            if again.status == "solved":
+                att, entry = again, _entry(problem, options, arc_guess)
         cost = att.rep_kw.get("cost", float("nan"))
         tried.append(
             {
