@@ -114,8 +114,9 @@ def run_study(
     ----------
     engine : {"local", "dask"}
     workers : int, optional
-        Local threads (default: the cores available), or the workers of the local Dask
-        cluster started when ``engine="dask"`` without ``scheduler``.
+        Cores to keep busy (default: the cores available): locally, that many kernel
+        threads and a spare (:data:`~wmr_adrc.batch.executors.SPARE_THREADS`); with
+        ``engine="dask"`` and no ``scheduler``, the workers of the local cluster started.
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:8786``).
     progress : bool, optional

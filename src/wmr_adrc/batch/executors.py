@@ -69,8 +69,15 @@ def _piece_runs(packed) -> int:
     return max(1, int(PIECE_STEPS // max(1.0, steps)))
 
 
+#: Kernel threads on the local pool beyond ``workers``: one, to run while another waits for
+#: the GIL to take its next piece (the builder holds it ~40 % of the time). 10,000 variants
+#: of the paper scenario on 2 cores, alternated 4 times: 4.23-4.71 s and 1.93-1.95 cores
+#: busy with it, 4.37-4.74 s and 1.87-1.91 without (2026-12-17; docs/batch.md)
+SPARE_THREADS = 1
+
+
 def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[int, pa.Table, dict]]:
-    """Yield (chunk, table, series) as chunks finish: the kernels on ``workers`` threads.
+    """Yield (chunk, table, series) as chunks finish: the kernels on ``workers`` (+ :data:`SPARE_THREADS`) threads.
 
     This thread does all the Python work (building and packing the variants, the rows
     tables) while the pool's threads only run kernels, off the GIL. When every worker
@@ -85,10 +92,10 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
     builder, between two variants, releases the GIL (``time.sleep(0)``) only when that
     count moved. (Releasing it after every variant was measured slower: each call hands
     this thread's core to a kernel thread, and the builder's own CPU time a variant grew
-    from ~111 to ~148 us.)
+    from ~111 to ~148 us.) What waiting is left is covered by a spare kernel thread.
     """
     builder = VariantBuilder(study.base, study.base_dir, study.controllers)
-    ex = ThreadPoolExecutor(max_workers=workers)
+    ex = ThreadPoolExecutor(max_workers=workers + SPARE_THREADS)
     ended = np.zeros(1, np.int64)  # pieces done, counted by the kernels off the GIL
     seen = [0]
 

@@ -27,7 +27,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="local threads (default) or a Dask distributed cluster",
     )
     p.add_argument("--scheduler", help="address of an existing Dask scheduler (with --engine dask)")
-    p.add_argument("--workers", type=int, help="local threads, or workers of a local Dask cluster (default: cores)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        help="cores to keep busy: local kernel threads (one more runs as a spare), or workers of a local "
+        "Dask cluster (default: the cores available)",
+    )
     p.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
     p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -83,16 +88,15 @@ def estimate_wall_time(study: Study, workers: int) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
-
     from wmr_adrc.batch import load_study, run_study
+    from wmr_adrc.batch.executors import resolve_workers
 
     for flag, v in (("--max-runs", args.max_runs), ("--max-steps", args.max_steps)):
         if v is not None and v < 1:
             raise ConfigError(f"{flag}: must be >= 1, got {v}")
     study = load_study(args.study, max_runs=args.max_runs, max_steps=args.max_steps)
     out = Path(args.out) if args.out else Path("out") / f"sweep-{study.name}"
-    workers = args.workers or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
+    workers = resolve_workers(args.workers)
     est = estimate_wall_time(study, workers)
     print(
         f"study {study.name}: {study.n_variants} variants x {len(study.controllers)} controllers = "
