@@ -164,6 +164,36 @@ def test_pieces_of_one_chunk_on_many_threads_give_the_same_table(short, tmp_path
     assert run_study(st, tmp_path / "many", workers=3, figures=False).table.equals(one)
 
 
+def test_the_local_pool_has_a_spare_kernel_thread(short, tmp_path, monkeypatch):
+    """--workers N: N kernel threads and a spare (runs while another waits for the GIL); same table."""
+    import concurrent.futures
+    import threading
+
+    import wmr_adrc.batch.executors as ex_mod
+
+    sizes, threads = [], set()
+
+    class Pool(concurrent.futures.ThreadPoolExecutor):
+        def __init__(self, max_workers):
+            sizes.append(max_workers)
+            super().__init__(max_workers=max_workers)
+
+    real = ex_mod.run_piece
+
+    def spy(*args):
+        threads.add(threading.get_ident())
+        return real(*args)
+
+    st = study_from_table(_study(short, RANDOM))
+    one = run_study(st, tmp_path / "one", workers=1, figures=False).table
+    monkeypatch.setattr(ex_mod, "ThreadPoolExecutor", Pool)
+    monkeypatch.setattr(ex_mod, "run_piece", spy)
+    monkeypatch.setattr(ex_mod, "PIECE_STEPS", 1)
+    assert run_study(st, tmp_path / "two", workers=2, figures=False).table.equals(one)
+    assert ex_mod.SPARE_THREADS == 1 and sizes == [2 + 1]
+    assert 1 <= len(threads) <= 3
+
+
 def test_the_builder_hands_the_gil_to_a_thread_whose_piece_ended(short, tmp_path, monkeypatch):
     """Each piece counts itself done off the GIL; the builder, between two variants, sees
     the count move and yields the GIL (time.sleep(0)) at most once per piece ended."""
