@@ -76,8 +76,10 @@ ROWS = {
     ),
     "bench_planner": lambda e: (
         "planning the paper problem",
-        f"{cell(e, 'ours_ms')} (first plan in a process {cell(e, 'ours_cold_s')}), worst penetration on the 1 ms "
-        f"grid {cell(e, 'ours_penetration_m')}",
+        f"{cell(e, 'ours_ms')} (first plan in a process {cell(e, 'ours_cold_s')}; in a fresh process, compiled NLP "
+        f"on disk, {cell(e, 'fresh_plan_ms')} of plan time), worst penetration on the 1 ms grid "
+        f"{cell(e, 'ours_penetration_m')}; doors of 0.5 m and 0.42 m (warm) {cell(e, 'door_0.5_warm_s')} and "
+        f"{cell(e, 'door_0.42_warm_s')}",
         f"python-control `flatsys.point_to_point` {cell(e, 'python_control_s')} ({ratio(e, 'ratio_python_control')}),"
         f" worst penetration {cell(e, 'python_control_penetration_m')}",
     ),
