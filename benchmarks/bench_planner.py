@@ -15,7 +15,8 @@ needs the boundary inputs; its flat flag also fixes the boundary accelerations, 
 ``u = (v, w = 0)`` and ``v' = 0``). Our planner is also timed on the paper problem as
 defined (free boundary speeds), cold (NLP construction included) and warm (cached), and
 in fresh processes that load the compiled NLP from the disk cache; then the infeasible
-room and the tight doors of issues 11 and 12.
+room and the tight doors of issues 11 and 12 (in this process, and each in fresh processes
+that load their compiled NLPs from the disk cache, as a repeated ``wmr-adrc plan`` does).
 Each result is checked on the same dense 1 ms grid: worst obstacle penetration (into
 the obstacle inflated by the clearance) and worst room violation.
 
@@ -143,7 +144,30 @@ def fresh_process_times(n: int) -> dict:
         wall.append(time.perf_counter() - t0)
         plan_t.append(float(out[0]))
         loaded.append(out[1] == "True")
-    return {"plan": plan_t, "wall": wall, "loaded": loaded}
+    return {"plan": plan_t, "wall": wall, "loaded": loaded, **fresh_door_times(n)}
+
+
+def fresh_door_times(n: int) -> dict:
+    """Plan time [s] of ``n`` fresh processes planning each door (what ``wmr-adrc plan`` pays, disk cache warm)."""
+    import subprocess
+    import sys
+
+    from wmr_adrc import planning
+
+    out = {}
+    here = os.path.dirname(os.path.abspath(__file__))
+    for gap in (0.5, 0.42):
+        planning.plan(door(gap), cache=planning.SolverCache(compile="wait"))
+        code = (
+            f"import sys; sys.path.insert(0, {here!r}); import bench_planner; from wmr_adrc import planning; "
+            f"r = planning.plan(bench_planner.door({gap})); print(r.report.solve_time, r.report.loaded)"
+        )
+        times = []
+        for _ in range(n):
+            res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+            times.append(float(res.stdout.split()[0]))
+        out[f"door_{gap}"] = times
+    return out
 
 
 def door(gap: float, clearance: float = 0.2):
@@ -201,7 +225,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=15, help="timed runs of our planner (median reported)")
     ap.add_argument("--pc-repeat", type=int, default=3, help="timed runs of python-control")
     ap.add_argument("--points", type=int, default=41, help="python-control time points")
-    ap.add_argument("--fresh", type=int, default=5, help="fresh processes planning the paper problem")
+    ap.add_argument("--fresh", type=int, default=5, help="fresh processes planning the paper problem (and each door)")
     ap.add_argument("--speeds", type=float, nargs=2, default=(0.5, 0.3), help="fixed boundary speeds [m/s]")
     add_arguments(ap)
     run_and_save("bench_planner", measure, ap.parse_args(argv), UNITS)
@@ -221,6 +245,8 @@ UNITS = {
     "fresh_process_s": "s",
     "infeasible_refusal_ms": "ms",
     "door_0.5_warm_s": "s",
+    "door_0.5_fresh_s": "s",
+    "door_0.42_fresh_s": "s",
     "door_0.42_warm_s": "s",
 }
 
@@ -306,6 +332,13 @@ def measure(args) -> dict:
             f"process median {statistics.median(w):.2f} s; 150 ms target "
             f"{'met' if statistics.median(p) <= 0.15 else 'NOT met'}"
         )
+    for gap in (0.5, 0.42):
+        d = sorted(fresh.get(f"door_{gap}", []))
+        if d:
+            print(
+                f"door {gap} m, fresh process, compiled NLPs on disk: plan time median {statistics.median(d):.2f} s "
+                f"(min {d[0]:.2f}, max {d[-1]:.2f}); 1 s target {'met' if statistics.median(d) < 1.0 else 'NOT met'}"
+            )
     for line in hard:
         print(line)
     ours = rows[0][1]
@@ -327,6 +360,7 @@ def measure(args) -> dict:
         "python_control_penetration_m": pc_pen,
         "fresh_plan_ms": 1e3 * statistics.median(fresh["plan"]) if fresh["plan"] else float("nan"),
         "fresh_process_s": statistics.median(fresh["wall"]) if fresh["wall"] else float("nan"),
+        **{f"door_{g}_fresh_s": statistics.median(fresh[f"door_{g}"]) for g in (0.5, 0.42) if fresh.get(f"door_{g}")},
         **hard_nums,
     }
 

@@ -78,8 +78,9 @@ ROWS = {
         "planning the paper problem",
         f"{cell(e, 'ours_ms')} (first plan in a process {cell(e, 'ours_cold_s')}; in a fresh process, compiled NLP "
         f"on disk, {cell(e, 'fresh_plan_ms')} of plan time), worst penetration on the 1 ms grid "
-        f"{cell(e, 'ours_penetration_m')}; doors of 0.5 m and 0.42 m (warm) {cell(e, 'door_0.5_warm_s')} and "
-        f"{cell(e, 'door_0.42_warm_s')}",
+        f"{cell(e, 'ours_penetration_m')}; doors of 0.5 m and 0.42 m: {cell(e, 'door_0.5_warm_s')} and "
+        f"{cell(e, 'door_0.42_warm_s')} warm, {cell(e, 'door_0.5_fresh_s')} and {cell(e, 'door_0.42_fresh_s')} in a "
+        "fresh process",
         f"python-control `flatsys.point_to_point` {cell(e, 'python_control_s')} ({ratio(e, 'ratio_python_control')}),"
         f" worst penetration {cell(e, 'python_control_penetration_m')}",
     ),
