@@ -86,11 +86,23 @@ def test_a_reversed_end_turns_along_an_arc_the_short_way(reversed_plan):
 
 
 def test_reversed_goal_matches_multistart(reversed_plan):
-    """Within 1 % of descents from routes of our choosing (24.56 before); the other turn costs > 4 % more."""
-    over_top = plan(REVERSED, via=[(-1.503, 5.875)]).report.cost  # left of c1, then over the top: a right turn
-    right_side = plan(REVERSED, via=[(-1.693, 2.661)]).report.cost  # left of c1, then up the right wall: left
-    assert right_side > 1.04 * over_top
-    assert reversed_plan.report.cost <= 1.01 * min(over_top, right_side)
+    """Within 1 % of descents from routes of our choosing (24.56 before the arc guesses).
+
+    Both routes start left of c1; one goes over the top, the other up the right wall. The
+    descent from the second used to run out of IPOPT's iterations on some machines (a cusp
+    forming between the collocation points, where the cost's w^2 = cross^2 / v^4 is
+    singular): with the quadrature points' speed guard it solves, into the same class as
+    the first (both pass left of r0 and c1), so a user's ``via`` plan does not fail there.
+    """
+    over_top = plan(REVERSED, via=[(-1.503, 5.875)]).report  # left of c1, then over the top
+    right_side = plan(REVERSED, via=[(-1.693, 2.661)]).report  # left of c1, then up the right wall
+    for rep in (over_top, right_side):
+        assert rep.status == "solved" and rep.worst_penetration <= PlannerOptions().penetration_tolerance
+    assert over_top.routes[0]["sides"] == right_side.routes[0]["sides"] == {"r0": "left", "c1": "left"}
+    assert right_side.cost == pytest.approx(over_top.cost, rel=1e-3)  # one minimum (equal to 1e-10 here)
+    assert reversed_plan.report.cost <= 1.01 * min(over_top.cost, right_side.cost)
+    # the best of the stress run's multi-starts (22.15, seed 2, problem 4): within 0.1 %
+    assert reversed_plan.report.cost == pytest.approx(22.142, rel=1e-3)
 
 
 def door(gap: float) -> PlanningProblem:
@@ -107,9 +119,10 @@ def door(gap: float) -> PlanningProblem:
 def test_a_single_class_descends_from_its_straight_guess_first():
     """The 0.5 m door: one class, reaching the goal 140 deg off its heading, so guessed along an arc.
 
-    With no classes to rank, the planner descends from the straight guess (2 solves, 82
-    IPOPT iterations; from the arc guess the passage slid between the collocation points:
-    4 solves, 429 iterations, cost 0.05 % higher).
+    With no classes to rank, the planner descends from the straight guess (2 solves and 79-82
+    IPOPT iterations before the quadrature guard, 4 and 153 with it, at a cost 0.06 % lower;
+    from the arc guess the passage slid between the collocation points: 4 solves, 429
+    iterations). Iteration counts differ between machines: the bound is the regression's.
     """
     from wmr_adrc.planning.guess import candidate_guesses
     from wmr_adrc.trajectories.bspline import clamped_knots
@@ -119,8 +132,9 @@ def test_a_single_class_descends_from_its_straight_guess_first():
     assert cand.turns == ("", "right") and cand.base is not None
     rep = plan(problem).report
     assert rep.status == "solved" and len(rep.routes) == 1 and "turns" not in rep.routes[0]
-    assert rep.rounds <= 2 and rep.iterations < 150
+    assert rep.rounds <= 4 and rep.iterations < 250
     assert rep.worst_penetration <= options.penetration_tolerance
+    assert rep.cost == pytest.approx(5.968, rel=1e-3)  # 5.9662 with the guard, 5.9696 without
 
 
 def test_a_single_class_falls_back_to_its_arc_guess(monkeypatch):

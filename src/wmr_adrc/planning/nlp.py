@@ -28,6 +28,7 @@ from wmr_adrc.trajectories.bspline import basis_matrices, clamped_knots
 
 __all__ = [
     "DEFAULT_CACHE",
+    "GUARD",
     "SCREEN_OPTIONS",
     "SPARE_SLOTS",
     "Nlp",
@@ -42,6 +43,8 @@ __all__ = [
 ]
 
 _BIG = 1e4  # added to the constraints of unused collocation slots (makes them inactive)
+#: the energy cost's domain guard: no quadrature point slower than GUARD * min_speed (see :func:`build`)
+GUARD = 0.5
 SPARE_SLOTS = 3  # spare collocation slots per knot interval, added when refinement needs them
 _WARM_OPTIONS: dict[str, Any] = {
     "ipopt.warm_start_init_point": "yes",
@@ -105,7 +108,8 @@ def sizes(key: tuple) -> dict:
     n, n_slots = nint + k, nint * per
     n_p = 1 + 8 + 1 + 5 + 3 * n_slots * (k + 1) + n_slots + 5 * n_near * n_slots
     rows = n_near + 1 + int(flags[0]) + 2 * int(flags[1]) + 4 * int(flags[2])
-    return {"x": 2 * (n - 4) + 2, "p": n_p, "g": rows * n_slots, "n_coef": n}
+    n_g = rows * n_slots + (nint * _nq if _cost != "acceleration" else 0)  # + the quadrature points' guard
+    return {"x": 2 * (n - 4) + 2, "p": n_p, "g": n_g, "n_coef": n}
 
 
 class SolverCache:
@@ -316,6 +320,13 @@ def build(key: tuple) -> Nlp:
     for r_ in rows:
         g.append(r_ + off)
         g_lo += [0.0] * n_slots
+    if cost != "acceleration":
+        # a guard on the cost's domain (issue 21): w = cross / v^2 (12) is singular at v = 0 and
+        # the quadrature evaluates it between the collocation slots that hold the speed floor,
+        # so a descent could pinch the path into a cusp there (gradients of 1e5-1e7, IPOPT out
+        # of iterations); each quadrature point keeps at least GUARD * v_min
+        g.append(V2 / T**2 - (GUARD * vmin) ** 2)
+        g_lo += [0.0] * len(tq)
     nlp = {"x": z, "p": p, "f": f, "g": ca.vertcat(*g)}
     opts = ipopt_options(max_iter, flavour)
     solver = ca.nlpsol("wmr_planner", "ipopt", nlp, opts)
