@@ -154,3 +154,11 @@ def test_the_front_door_loads_a_layer_only_when_a_name_is_used():
     assert w.batch is sys.modules["wmr_adrc.batch"]  # a part of the package, by attribute
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         _ = w.nope
+
+
+def test_dir_lists_the_public_names_only():
+    names = dir(w)
+    assert names == sorted(w.__all__)
+    for helper in ("Any", "TYPE_CHECKING", "annotations", "importlib", "_LAZY"):
+        assert helper not in names
+    assert "simulate" in names and "__version__" in names and "LAYERS" in names

@@ -56,3 +56,15 @@ class TimestampJumpError(StaleTimestampError):
 
 class NotResetError(WmrAdrcError, RuntimeError):
     """The real-time controller was asked for a command before ``reset(pose, v0)``."""
+
+
+class MissingExtraError(WmrAdrcError, ImportError):
+    """An optional dependency is not installed; the message names the extra that installs it.
+
+    ``extra`` is that extra's name (``"planner"``, ``"batch"``, ``"physics"``, ``"analysis"``):
+    ``pip install "wmr-adrc[planner]"``. See :mod:`wmr_adrc.extras`.
+    """
+
+    def __init__(self, message: str, extra: str):
+        super().__init__(message)
+        self.extra = extra

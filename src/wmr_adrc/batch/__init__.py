@@ -14,13 +14,19 @@ Bottom to top (each imports only those above it):
 - :mod:`wmr_adrc.batch.executors`: local threads or a Dask cluster.
 - :mod:`wmr_adrc.batch.summary`: the text summary of the results.
 - :mod:`wmr_adrc.batch.engine`: :func:`run_study` and :func:`run_variants`.
+
+Its dependencies (pyarrow, tqdm, Dask) are the ``batch`` extra: ``pip install "wmr-adrc[batch]"``.
 """
 
-from wmr_adrc.batch.engine import StudyResult, run_study, run_variants
-from wmr_adrc.batch.params import Param
-from wmr_adrc.batch.store import read_results
-from wmr_adrc.batch.study import BUILTIN_STUDIES, Study, load_study, study_from_table
-from wmr_adrc.batch.summary import summary_table
+from wmr_adrc.extras import require
+
+require("pyarrow", "robustness studies (wmr_adrc.batch)")  # before the modules below import it
+
+from wmr_adrc.batch.engine import StudyResult, run_study, run_variants  # noqa: E402
+from wmr_adrc.batch.params import Param  # noqa: E402
+from wmr_adrc.batch.store import read_results  # noqa: E402
+from wmr_adrc.batch.study import BUILTIN_STUDIES, Study, load_study, study_from_table  # noqa: E402
+from wmr_adrc.batch.summary import summary_table  # noqa: E402
 
 __all__ = [
     "BUILTIN_STUDIES",

@@ -34,6 +34,7 @@ from wmr_adrc.batch.study import Study
 from wmr_adrc.batch.summary import summary_table
 from wmr_adrc.batch.variants import PhysicsVariant, Variant, VariantBuilder
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.extras import require
 from wmr_adrc.settings import Scenario, scenario_to_dict
 from wmr_adrc.simulation.metrics import metrics_from_accumulators
 
@@ -144,7 +145,7 @@ def run_study(
     def runs_in(c):
         return (min(study.n_variants, (c + 1) * vpc) - c * vpc) * nc
 
-    from tqdm import tqdm
+    tqdm = require("tqdm", "a study's progress bar").tqdm
 
     bar = tqdm(
         total=study.n_runs,

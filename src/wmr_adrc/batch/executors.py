@@ -23,6 +23,7 @@ from wmr_adrc.batch.driver import run_piece
 from wmr_adrc.batch.study import Study, study_from_dict
 from wmr_adrc.batch.variants import VariantBuilder
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.extras import require
 from wmr_adrc.simulation.kernel import SI
 
 if TYPE_CHECKING:
@@ -146,10 +147,8 @@ def local_chunks(study: Study, todo: list[int], workers: int) -> Iterator[tuple[
 
 def dask_connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     """(client, cluster or None): the scheduler at ``scheduler``, or a LocalCluster of ``workers`` processes."""
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError as exc:  # pragma: no cover - dask[distributed] is a dependency
-        raise ConfigError(f"--engine dask: dask.distributed is not installed ({exc})") from None
+    dd = require("dask.distributed", "--engine dask")
+    Client, LocalCluster = dd.Client, dd.LocalCluster
     if scheduler:
         try:
             return Client(scheduler, timeout="10s"), None
@@ -167,7 +166,7 @@ def dask_connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
 
 
 def dask_chunks(study: Study, todo: list[int], client: Any, cluster: Any) -> Iterator[tuple[int, pa.Table, dict]]:
-    from dask.distributed import as_completed
+    as_completed = require("dask.distributed", "--engine dask").as_completed
 
     try:
         sd = study.to_dict()

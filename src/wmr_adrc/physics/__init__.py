@@ -6,7 +6,7 @@
   columns and metrics as :func:`wmr_adrc.simulation.simulate` plus measured slip;
 - :func:`drive_wheels`: open-loop wheel-speed targets.
 
-MuJoCo is an optional dependency (``pip install 'wmr-adrc[mujoco]'``), imported only
+MuJoCo is an optional dependency (``pip install "wmr-adrc[physics]"``), imported only
 when these functions run.
 """
 

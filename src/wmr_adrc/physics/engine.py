@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from wmr_adrc.errors import WmrAdrcError
+from wmr_adrc.extras import require
 from wmr_adrc.physics import loop as L
 from wmr_adrc.physics.mjcf import GRAVITY, robot_mjcf
 from wmr_adrc.settings.physics import steps_per_sample
@@ -26,11 +27,7 @@ SETTLE_TIME = 0.3
 
 def import_mujoco() -> ModuleType:
     """The ``mujoco`` module, or a one-line error saying how to install it."""
-    try:
-        import mujoco  # optional heavy dependency: imported lazily, only by the physics plant
-    except ImportError:
-        raise WmrAdrcError("plant.kind = 'mujoco' needs MuJoCo: pip install 'wmr-adrc[mujoco]'") from None
-    return mujoco
+    return require("mujoco", "plant.kind = 'mujoco'")  # optional heavy dependency: only the physics plant
 
 
 @functools.cache

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from wmr_adrc.controllers.laws import OUT, OUT_SIZE
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.physics import loop as L
-from wmr_adrc.physics.engine import PhysicsModel
+from wmr_adrc.physics.engine import PhysicsModel, import_mujoco
 from wmr_adrc.robot.params import Robot
 from wmr_adrc.settings import Scenario
 from wmr_adrc.settings.physics import Physics, check_physics_plant
@@ -121,7 +121,7 @@ def simulate_physics(
 
 def _mujoco_unstable(pm: PhysicsModel) -> bool:
     """MuJoCo resets the data when its accelerations blow up: a run that did so diverged."""
-    import mujoco  # optional heavy dependency, already imported by PhysicsModel
+    mujoco = import_mujoco()  # optional heavy dependency, already imported by PhysicsModel
 
     return int(pm.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > 0
 

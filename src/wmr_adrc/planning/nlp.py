@@ -8,7 +8,9 @@ interval, the IPOPT iteration limit and the solver's flavour (``"solve"``, or
 ``"screen"``: the looser IPOPT settings of a route class's screening solve).
 
 CasADi is imported inside the functions that need it, so importing the package (and
-every layer above it) does not pay for loading CasADi.
+every layer above it) does not pay for loading CasADi, and works without it (the
+``planner`` extra): planning without it raises one line, ``the planner needs CasADi:
+pip install "wmr-adrc[planner]"`` (:func:`wmr_adrc.extras.require`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from wmr_adrc.extras import require
 from wmr_adrc.planning.basis import end_weights, gauss
 from wmr_adrc.planning.problem import CircleObstacle, PlannerOptions, PlanningProblem
 from wmr_adrc.trajectories.bspline import basis_matrices, clamped_knots
@@ -73,7 +76,7 @@ class Nlp:
     def warm_solver(self) -> Any:
         """The same NLP with IPOPT's warm-start options (made when a refinement round needs it)."""
         if self._warm is None:
-            import casadi as ca
+            ca = require("casadi", "the planner")
 
             source: Any = self.problem if self.library is None else str(self.library)
             self._warm = ca.nlpsol("wmr_planner_warm", "ipopt", source, {**self.options, **_WARM_OPTIONS})
@@ -240,7 +243,7 @@ def structure(problem: PlanningProblem, options: PlannerOptions, per: int, flavo
 
 def build(key: tuple) -> Nlp:
     """Construct the NLP and its two IPOPT instances (cold and warm start)."""
-    import casadi as ca
+    ca = require("casadi", "the planner")
 
     t0 = time.perf_counter()
     k, nint, cost, nq, n_near, flags, per, max_iter, flavour = key

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wmr_adrc.extras import require
 from wmr_adrc.plotting import plot_tracking
 from wmr_adrc.settings import Scenario
 from wmr_adrc.simulation import kernel as K
@@ -106,7 +107,7 @@ class SimulationResult:
     # ---- hand-offs
     def to_pandas(self) -> pd.DataFrame:
         """The signals as a pandas DataFrame: a ``time`` column, then one column per signal."""
-        import pandas as pd  # a dependency, imported here to keep ``import wmr_adrc`` light
+        pd = require("pandas", "SimulationResult.to_pandas()")  # optional: the ``analysis`` extra
 
         cols = {"time": self.time}
         cols.update({k: v for k, v in self.signals.items() if k != "t"})

@@ -39,17 +39,23 @@ Modules: :mod:`~wmr_adrc.analysis.frequency.loop` (the loop model and its matric
 Transfer functions returned (complex, per frequency): ``tau_hat/tau``, ``estimate
 error/tau`` ``= tau_hat/tau - 1``, ``error/tau`` (position error e = p_d - p),
 ``error/wind`` (Delta entering p'), ``nu/noise`` and ``error/noise``.
+
+python-control is the ``analysis`` extra: ``pip install "wmr-adrc[analysis]"``.
 """
 
-from wmr_adrc.analysis.frequency.caveats import min_speed_along_reference, model_caveats
-from wmr_adrc.analysis.frequency.loop import (
+from wmr_adrc.extras import require
+
+require("control", "the frequency analysis (wmr_adrc.analysis.frequency)")  # before the modules below import it
+
+from wmr_adrc.analysis.frequency.caveats import min_speed_along_reference, model_caveats  # noqa: E402
+from wmr_adrc.analysis.frequency.loop import (  # noqa: E402
     CHANNEL_INPUTS,
     CHANNEL_OUTPUTS,
     ChannelLoop,
     channel_loop,
     loop_from_scenario,
 )
-from wmr_adrc.analysis.frequency.prediction import (
+from wmr_adrc.analysis.frequency.prediction import (  # noqa: E402
     AxisPrediction,
     SteadyStatePrediction,
     fit_sinusoids,
@@ -58,7 +64,7 @@ from wmr_adrc.analysis.frequency.prediction import (
     predict_axis,
     predict_scenario,
 )
-from wmr_adrc.analysis.frequency.response import (
+from wmr_adrc.analysis.frequency.response import (  # noqa: E402
     ChannelResponse,
     channel_response,
     continuous_estimate_system,
