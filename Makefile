@@ -1,16 +1,21 @@
 # Quick start: `make demo` (paper scenario, figures and metrics) and `make test`.
-# Both create the virtual environment .venv/ and install the package into it.
+# Both create the virtual environment .venv/ and install the package into it with every
+# extra (`all`) and the test tools (`dev`), at the versions that were tested (constraints.txt).
+# `make test-latest`: the tests against the newest releases, in .venv-latest/.
+# `make lock`: re-run those and write the versions that passed to constraints.txt.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+CONSTRAINTS := constraints.txt
+LATEST := .venv-latest
 
-.PHONY: demo test lint bench mutation clean
+.PHONY: demo test test-latest lock lint bench mutation clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -c $(CONSTRAINTS) -e ".[all,dev]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -18,6 +23,20 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# the newest release of every dependency (no constraints), upgraded at each run
+test-latest:
+	test -x $(LATEST)/bin/python || $(PY) -m venv $(LATEST)
+	$(LATEST)/bin/python -m pip install --quiet --upgrade pip
+	$(LATEST)/bin/python -m pip install --quiet --upgrade --upgrade-strategy eager -e ".[all,dev]"
+	$(LATEST)/bin/python -m pytest
+
+# constraints.txt from the versions that just passed `make test-latest`
+lock: test-latest
+	{ echo "# The versions make test installs and was last run green with (make lock; do not edit by hand)."; \
+	  echo "# Resolved for: $$($(LATEST)/bin/python -c 'import platform, sys; print(platform.python_implementation(), platform.python_version(), sys.platform, platform.machine())')"; \
+	  $(LATEST)/bin/python -m pip freeze --exclude-editable --exclude wmr-adrc; } > $(CONSTRAINTS).new
+	mv $(CONSTRAINTS).new $(CONSTRAINTS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
@@ -43,7 +62,7 @@ bench: $(STAMP)
 # Mutation check of the equations' modules (mutation/config.toml; not in CI: ~1-2 hours on
 # one core). Resumes an interrupted run; MUTATION_ARGS="--module laws" or "--limit 20" for a part.
 mutation: $(STAMP)
-	$(BIN)/python -c "import cosmic_ray" 2>/dev/null || $(BIN)/python -m pip install --quiet -e ".[dev,mutation]"
+	$(BIN)/python -c "import cosmic_ray" 2>/dev/null || $(BIN)/python -m pip install --quiet -c $(CONSTRAINTS) -e ".[all,dev,mutation]"
 	nice -n 10 $(BIN)/python mutation/run.py $(MUTATION_ARGS)
 
 clean:
