@@ -15,10 +15,20 @@ building it.)
 - **Key.** A hash of the NLP structure, the CasADi version, and the source of the
   modules that define the NLP, so an edit of the NLP or a CasADi upgrade never loads a
   stale library.
-- **When.** A structure not on disk is built in memory as before, and a detached,
-  low-priority helper process (``python -m wmr_adrc.planning.compiled``) builds it again,
-  generates C, compiles it with ``cc -O1`` (``-O0`` for C beyond :data:`O1_MAX_SOURCE`)
-  and publishes it. The next process loads it. (``-O1``: 20 s for the paper's screening
+- **When.** A structure not on disk is built in memory as before, queued in the cache
+  directory (``queue/``), and a detached, low-priority helper process (``python -m
+  wmr_adrc.planning.compiled``) builds it again, generates C, compiles it with ``cc -O1``
+  (``-O0`` for C beyond :data:`O1_MAX_SOURCE`) and publishes it. The next process loads it.
+- **One at a time.** At most one helper compiles per cache directory (the slot
+  ``helper.lock``, held by a live process): a structure met while one runs waits in the
+  queue, and that helper compiles it next. A helper costs one core at ``nice 10`` and
+  the C compiler's memory, which grows with the generated C (figures below: 20 s for the
+  paper's screening structure; 1.8-2.5 GB for a structure grown to 28 slots per interval).
+  The first helper a process starts says so in one line on stderr.
+- **Opt-out.** ``WMR_ADRC_COMPILE=0`` (read at each new structure): no helper is started,
+  nothing is queued, ``compile="wait"`` builds in memory too; planning is unchanged, only
+  a fresh process pays the NLP construction again. ``SolverCache(compile="never")`` does
+  the same for one cache. (``-O1``: 20 s for the paper's screening
   structure, 4.6 MB of C, against 13 s at ``-O0``, and its 4 screening solves 59 ms
   instead of 89 ms, CasADi's function evaluations 16 ms instead of 40 ms, bit-identical
   solutions; ``-O2`` compiled in 126 s and solved no faster. A structure grown by
@@ -50,7 +60,9 @@ import tempfile
 import time
 from typing import Any
 
-__all__ = ["default_directory", "disk_key", "load", "publish", "schedule"]
+from wmr_adrc.extras import require
+
+__all__ = ["compile_enabled", "default_directory", "disk_key", "drain", "load", "publish", "schedule"]
 
 #: Version of the on-disk layout (bump to invalidate every cached library).
 FORMAT = 1
@@ -62,7 +74,28 @@ CFLAGS = ("-O1", "-fPIC", "-shared")
 O1_MAX_SOURCE = 10_000_000
 CFLAGS_LARGE = ("-O0", "-fPIC", "-shared")
 _LOCK_AGE = 900.0  # [s] a lock older than this is taken to be left by a dead helper
+_SLOT_AGE = 3600.0  # [s] the helper slot: refreshed per structure; older, or its process dead: free
 _SOURCES = ("nlp.py", "basis.py", "compiled.py")  # the modules that define the NLP and its layout
+_SLOT = "helper.lock"  # held by the one helper compiling in a cache directory
+_QUEUE = "queue"  # structures waiting for it, one JSON file each
+_BUSY = 3  # the helper's exit status when another helper holds the slot
+#: the one line a process prints on stderr when it first hands a structure to a helper
+NOTICE = (
+    "wmr-adrc: compiling the planner's new NLP structure to C in a background helper for later runs"
+    " (one at a time, nice 10, one core for 20 s to minutes and up to about 2.5 GB of memory;"
+    " WMR_ADRC_COMPILE=0 turns it off)"
+)
+_noticed = False
+
+
+def compile_enabled() -> bool:
+    """Whether helpers may compile NLPs: ``WMR_ADRC_COMPILE`` unset or ``1``; ``0`` turns them off."""
+    value = os.environ.get("WMR_ADRC_COMPILE", "1").strip()
+    if value not in ("0", "1", ""):
+        from wmr_adrc.errors import ConfigError
+
+        raise ConfigError(f"WMR_ADRC_COMPILE: must be 0 (no background compiling) or 1, got {value!r}")
+    return value != "0"
 
 
 def default_directory() -> pathlib.Path | None:
@@ -84,7 +117,7 @@ def _source_hash() -> str:
 
 def disk_key(key: tuple) -> str:
     """File stem for an NLP structure: a hash of it, the CasADi version and the NLP's source."""
-    import casadi as ca
+    ca = require("casadi", "the planner")
 
     text = json.dumps([FORMAT, ca.CasadiMeta.version(), _source_hash(), list(key)], default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
@@ -106,7 +139,7 @@ def _identity(path: pathlib.Path) -> list[int]:
 
 def load(directory: pathlib.Path, key: tuple, options: dict, name: str = "wmr_planner") -> Any:
     """The IPOPT solver of structure ``key`` from ``directory``, or None if there is no valid library."""
-    import casadi as ca
+    ca = require("casadi", "the planner")
 
     try:
         stem = disk_key(key)
@@ -150,34 +183,174 @@ def _lock_age(path: pathlib.Path) -> float:
         return float("inf")
 
 
-def schedule(directory: pathlib.Path | None, key: tuple, wait: bool = False) -> bool:
-    """Start the helper that compiles structure ``key`` into ``directory``; returns whether it started.
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process, or no way to tell: alive
+        return True
+    return True
 
-    ``wait=True`` runs it to the end (or waits for another helper compiling the same
-    structure); otherwise it is detached, at low priority, and this process does not wait.
+
+def _slot_holder(directory: pathlib.Path) -> int | None:
+    """The pid holding ``directory``'s compile slot, or None (free, or left by a dead helper)."""
+    path = directory / _SLOT
+    try:
+        pid = int(path.read_text().strip() or 0)
+        age = time.time() - path.stat().st_mtime
+    except (OSError, ValueError):
+        return None
+    return pid if pid > 0 and age < _SLOT_AGE and _pid_alive(pid) else None
+
+
+def _take_slot(directory: pathlib.Path) -> pathlib.Path | None:
+    """Hold ``directory``'s one compile slot (taking over one left by a dead helper); None if it is held."""
+    path = directory / _SLOT
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if _slot_holder(directory) is not None:
+                return None
+            with contextlib.suppress(OSError):
+                path.unlink()  # a dead helper's: take it over
+            continue
+        except OSError:
+            return None
+        with os.fdopen(fd, "w") as f:
+            f.write(str(os.getpid()))
+        return path
+    return None
+
+
+def _hand_slot(slot: pathlib.Path, pid: int) -> None:
+    """Pass a held slot to process ``pid`` (atomically: a reader sees one holder or the other)."""
+    fd, tmp = tempfile.mkstemp(dir=slot.parent, prefix=".slot.")
+    with os.fdopen(fd, "w") as f:
+        f.write(str(pid))
+    os.replace(tmp, slot)
+
+
+def _queued(directory: pathlib.Path) -> list[pathlib.Path]:
+    """The queued structures, oldest first."""
+    try:
+        entries = [(p.stat().st_mtime_ns, p.name, p) for p in (directory / _QUEUE).glob("*.json")]
+    except OSError:
+        return []
+    return [p for *_, p in sorted(entries)]
+
+
+def _enqueue(directory: pathlib.Path, key: tuple) -> pathlib.Path:
+    queue = directory / _QUEUE
+    queue.mkdir(parents=True, exist_ok=True)
+    entry = queue / f"{disk_key(key)}.json"
+    fd, tmp = tempfile.mkstemp(dir=queue, prefix=".", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(json.dumps(list(key), default=list))
+    os.replace(tmp, entry)  # atomic: a helper never reads half an entry
+    return entry
+
+
+def _helper(directory: pathlib.Path, *key_json: str) -> list[str]:
+    return [sys.executable, "-m", "wmr_adrc.planning.compiled", str(directory), *key_json]
+
+
+_QUIET: dict[str, Any] = dict(
+    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True
+)
+
+
+def _spawn(cmd: list[str]) -> int:
+    """Start a detached helper (its own session; this process does not wait for it); its pid."""
+    return subprocess.Popen(cmd, start_new_session=True, **_QUIET).pid
+
+
+def _start_drain(directory: pathlib.Path) -> bool:
+    """Start a helper draining the queue unless one holds the slot; whether one was started."""
+    slot = _take_slot(directory)  # taken here, then handed over: two schedulers never start two
+    if slot is None:
+        return False
+    try:
+        _hand_slot(slot, _spawn(_helper(directory)))
+    except BaseException:
+        with contextlib.suppress(OSError):
+            slot.unlink()
+        raise
+    return True
+
+
+def schedule(directory: pathlib.Path | None, key: tuple, wait: bool = False) -> bool:
+    """Have structure ``key`` compiled into ``directory``; whether it was queued (waiting: published).
+
+    Without ``wait`` it is queued, and a detached, low-priority helper is started unless
+    one is compiling in ``directory`` already (that one compiles it next): at most one
+    helper per directory, and this process does not wait. ``wait=True`` compiles it now
+    (after the running helper, if any) and returns whether it is published. Nothing
+    happens with ``WMR_ADRC_COMPILE=0``, without a directory or without a C compiler.
+    The first helper a process starts or queues for prints :data:`NOTICE` on stderr.
     """
-    if directory is None or shutil.which(os.environ.get("CC", "cc")) is None:
+    global _noticed
+    if directory is None or not compile_enabled() or shutil.which(os.environ.get("CC", "cc")) is None:
         return False
     try:
         directory.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return False
-    cmd = [sys.executable, "-m", "wmr_adrc.planning.compiled", str(directory), json.dumps(list(key), default=list)]
-    kw: dict[str, Any] = dict(
-        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True
-    )
-    try:
         if wait:
-            if subprocess.run(cmd, check=False, **kw).returncode == 0:
-                return True
-            lock = directory / f"{disk_key(key)}.lock"  # another helper holds it: wait for that one
-            while _lock_age(lock) < _LOCK_AGE:
-                time.sleep(0.2)
+            cmd = _helper(directory, json.dumps(list(key), default=list))
+            while subprocess.run(cmd, check=False, **_QUIET).returncode == _BUSY:
+                time.sleep(0.2)  # another helper holds the slot: compile after it
             return (directory / f"{disk_key(key)}.json").exists()
-        subprocess.Popen(cmd, start_new_session=True, **kw)
+        _enqueue(directory, key)
+        _start_drain(directory)
     except OSError:
         return False
+    if not _noticed:
+        _noticed = True
+        sys.stderr.write(NOTICE + "\n")
     return True
+
+
+def drain(directory: pathlib.Path, key: tuple | None = None) -> int:
+    """The helper's work: hold the slot, compile ``key`` or else every queued structure; the exit status.
+
+    0: done (``key`` published); 1: ``key`` failed; :data:`_BUSY`: another process holds
+    the slot. A helper started by :func:`schedule` finds the slot handed to it. The queue
+    is looked at again after the slot is released, so a structure queued meanwhile is not
+    left waiting.
+    """
+    status = 0
+    while True:
+        slot = directory / _SLOT
+        if key is None:  # started by schedule(): the slot is handed over right after the start
+            for _ in range(20):
+                if _slot_holder(directory) in (None, os.getpid()):
+                    break
+                time.sleep(0.1)
+        if _slot_holder(directory) != os.getpid():
+            taken = _take_slot(directory)
+            if taken is None:
+                return _BUSY if key is not None else status
+            slot = taken
+        try:
+            if key is not None:
+                status = 0 if publish(directory, key) is not None else 1
+            else:
+                while entries := _queued(directory):
+                    os.utime(slot)  # a live helper's slot stays fresh (see _SLOT_AGE)
+                    try:
+                        publish(directory, _key_from_json(entries[0].read_text()))
+                    except Exception:  # noqa: BLE001 - a structure that fails to compile is dropped
+                        pass
+                    finally:
+                        entries[0].unlink(missing_ok=True)
+        finally:
+            with contextlib.suppress(OSError):
+                slot.unlink()
+        if not _queued(directory):
+            return status
+        if key is not None:  # compiled what the caller waits for; the queue goes on in the background
+            _start_drain(directory)
+            return status
 
 
 def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
@@ -189,6 +362,8 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
     if lock is None:
         return None  # another helper is on it
     try:
+        if _published(directory, stem, key):
+            return directory / f"{stem}.so"  # queued twice, or compiled by another helper meanwhile
         with tempfile.TemporaryDirectory(dir=directory, prefix=f".{stem}.") as tmpname:
             tmp = pathlib.Path(tmpname)
             nlp = build(key)
@@ -222,13 +397,25 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
             lock.unlink()
 
 
+def _published(directory: pathlib.Path, stem: str, key: tuple) -> bool:
+    """Whether a library of ``key`` is published and untouched (its record's identity matches)."""
+    try:
+        record = json.loads((directory / f"{stem}.json").read_text())
+        return (
+            record.get("format") == FORMAT
+            and record.get("key") == json.loads(json.dumps(list(key), default=list))
+            and record.get("identity") == _identity(directory / f"{stem}.so")
+        )
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def _key_from_json(text: str) -> tuple:
     k = json.loads(text)
     return tuple(tuple(v) if isinstance(v, list) else v for v in k)
 
 
-if __name__ == "__main__":  # the helper: python -m wmr_adrc.planning.compiled DIR KEY_JSON
+if __name__ == "__main__":  # the helper: python -m wmr_adrc.planning.compiled DIR [KEY_JSON]
     with contextlib.suppress(OSError, AttributeError):
         os.nice(10)  # this helper process only
-    out = publish(pathlib.Path(sys.argv[1]), _key_from_json(sys.argv[2]))
-    sys.exit(0 if out is not None else 1)
+    sys.exit(drain(pathlib.Path(sys.argv[1]), _key_from_json(sys.argv[2]) if len(sys.argv) > 2 else None))
