@@ -126,6 +126,7 @@ def missing(call):
 
 from wmr_adrc.planning import paper_problem
 print(missing(lambda: w.plan(paper_problem())))
+print(missing(lambda: w.load_scenario("paper")))  # its reference is planned when it loads
 print(missing(lambda: __import__("wmr_adrc.batch")))
 no_slip = {"mu_t": 0.0, "mu_s": 0.0, "mu_w": 0.0}
 print(missing(lambda: w.simulate(s.replace(plant={"kind": "mujoco"}, slip=no_slip), "fbadrc")))
@@ -143,6 +144,7 @@ def test_core_install_simulates_and_names_each_missing_extra():
     assert lines == [
         "core ok",
         'the planner needs CasADi: pip install "wmr-adrc[planner]"',
+        "reference.kind = 'optimal' (planned when the scenario loads) needs CasADi: pip install \"wmr-adrc[planner]\"",
         'robustness studies (wmr_adrc.batch) needs pyarrow: pip install "wmr-adrc[batch]"',
         "plant.kind = 'mujoco' needs MuJoCo: pip install \"wmr-adrc[physics]\"",
         'the frequency analysis (wmr_adrc.analysis.frequency) needs python-control: pip install "wmr-adrc[analysis]"',
@@ -155,7 +157,7 @@ def test_core_install_simulates_and_names_each_missing_extra():
     ("argv", "extra"),
     [
         (["plan", "paper", "--out", "{tmp}"], "planner"),
-        (["sweep", "--help"], None),  # the parser itself needs no extra
+        (["run", "paper", "--out", "{tmp}"], "planner"),
         (["sweep", "paper-robustness", "--out", "{tmp}"], "batch"),
         (["tune", "paper", "--target", "0.05", "--no-figures", "--out", "{tmp}"], "analysis"),
     ],
@@ -163,9 +165,6 @@ def test_core_install_simulates_and_names_each_missing_extra():
 def test_cli_prints_the_missing_extra_in_one_line(tmp_path, argv, extra):
     argv = [a.format(tmp=tmp_path / "out") for a in argv]
     out = _run_without_extras(f"from wmr_adrc.cli.main import main\nraise SystemExit(main({argv!r}))\n")
-    if extra is None:
-        assert out.returncode == 0, out.stderr
-        return
     assert out.returncode == 2 and out.stdout == ""
     assert out.stderr.count("\n") == 1, out.stderr
     assert out.stderr.startswith("wmr-adrc: error: ") and f'pip install "wmr-adrc[{extra}]"' in out.stderr

@@ -18,6 +18,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 from wmr_adrc.errors import ConfigError, TrajectoryError
+from wmr_adrc.extras import require
 from wmr_adrc.robot.params import Robot
 from wmr_adrc.trajectories import BSplineReference, Circle, FigureEight, Hermite, Polynomial, Reference
 from wmr_adrc.validation import check_keys, number, table
@@ -61,6 +62,8 @@ class PlannedReferences:
 
         key = json.dumps([d, duration, robot.wheel_radius, robot.half_track], sort_keys=True, default=str)
         if key not in self._plans:
+            if d.get("kind") == "optimal":  # planned at load: a scenario's own words for the missing extra
+                require("casadi", "reference.kind = 'optimal' (planned when the scenario loads)")
             if len(self._plans) >= self.size:
                 self._plans.popitem(last=False)
             self._plans[key] = reference_from_config(d, duration, base_dir, robot)
