@@ -132,3 +132,12 @@ def test_a_structure_that_fails_does_not_stop_the_queue(tmp_path, helpers, monke
     os.utime(tmp_path / disk._QUEUE / f"{disk.disk_key(KEYS[0])}.json", ns=(0, 0))  # the failing one first
     assert disk.drain(tmp_path) == 0
     assert done == KEYS[:2] and disk._queued(tmp_path) == []
+
+
+def test_the_slot_has_one_holder_and_names_it(tmp_path):
+    slot = disk._take_slot(tmp_path)
+    assert slot is not None and slot.read_text() == str(os.getpid())  # never seen empty
+    assert disk._take_slot(tmp_path) is None  # held by a live process
+    assert [p.name for p in tmp_path.iterdir()] == [disk._SLOT]  # no temporary file left
+    slot.unlink()
+    assert disk._take_slot(tmp_path) == slot

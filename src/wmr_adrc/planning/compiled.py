@@ -22,8 +22,9 @@ building it.)
 - **One at a time.** At most one helper compiles per cache directory (the slot
   ``helper.lock``, held by a live process): a structure met while one runs waits in the
   queue, and that helper compiles it next. A helper costs one core at ``nice 10`` and
-  the C compiler's memory, which grows with the generated C (figures below: 20 s for the
-  paper's screening structure; 1.8-2.5 GB for a structure grown to 28 slots per interval).
+  the C compiler's memory, which grows with the generated C (848 MB at its peak for the
+  larger of the paper problem's 2 structures; figures below: 20 s for the paper's
+  screening structure, 1.8-2.5 GB for a structure grown to 28 slots per interval).
   The first helper a process starts says so in one line on stderr.
 - **Opt-out.** ``WMR_ADRC_COMPILE=0`` (read at each new structure): no helper is started,
   nothing is queued, ``compile="wait"`` builds in memory too; planning is unchanged, only
@@ -205,23 +206,34 @@ def _slot_holder(directory: pathlib.Path) -> int | None:
 
 
 def _take_slot(directory: pathlib.Path) -> pathlib.Path | None:
-    """Hold ``directory``'s one compile slot (taking over one left by a dead helper); None if it is held."""
+    """Hold ``directory``'s one compile slot (taking over one left by a dead helper); None if it is held.
+
+    The slot appears with its holder's pid already in it (a hard link of a written file),
+    so no reader ever sees an empty slot and takes it for a dead helper's.
+    """
     path = directory / _SLOT
-    for _ in range(2):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            if _slot_holder(directory) is not None:
-                return None
-            with contextlib.suppress(OSError):
-                path.unlink()  # a dead helper's: take it over
-            continue
-        except OSError:
-            return None
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".slot.")
+    except OSError:
+        return None
+    try:
         with os.fdopen(fd, "w") as f:
             f.write(str(os.getpid()))
-        return path
-    return None
+        for _ in range(2):
+            try:
+                os.link(tmp, path)  # fails if it exists: one holder
+                return path
+            except FileExistsError:
+                if _slot_holder(directory) is not None:
+                    return None
+                with contextlib.suppress(OSError):
+                    path.unlink()  # a dead helper's: take it over
+            except OSError:
+                return None
+        return None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
 
 
 def _hand_slot(slot: pathlib.Path, pid: int) -> None:
