@@ -38,4 +38,4 @@ def closed_loop_eigenvalues(
     """
     M = closed_loop_matrix(controller_bandwidth, observer_bandwidth, damping)
     ev = np.concatenate([np.roots(np.poly(M[:2, :2])), np.roots(np.poly(M[2:, 2:]))])
-    return np.tile(np.sort_complex(ev), axes)
+    return np.tile(np.sort_complex(ev.astype(np.complex128)), axes)  # complex for the sort (mypy, numpy 2.4)
