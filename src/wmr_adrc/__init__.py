@@ -148,7 +148,9 @@ LAYERS = (
 def plan(problem: PlanningProblem, options: PlannerOptions | None = None) -> BSplineReference:
     """Plan the optimal flat B-spline reference of a :class:`~wmr_adrc.planning.PlanningProblem`.
 
-    See :func:`wmr_adrc.planning.plan` (CasADi is imported on first use, not with the package).
+    See :func:`wmr_adrc.planning.plan` (CasADi, the ``planner`` extra, is imported on first use,
+    not with the package). A new NLP structure is queued for a background C compile, one
+    low-priority helper at a time; ``WMR_ADRC_COMPILE=0`` turns that off.
     """
     from wmr_adrc.planning import plan as _plan  # CasADi is heavy: loaded when planning
 

@@ -131,8 +131,9 @@ class SolverCache:
         looked up at each miss (:func:`~wmr_adrc.planning.compiled.default_directory`,
         which honours ``WMR_ADRC_CACHE_DIR`` and ``XDG_CACHE_HOME``); None: memory only.
     compile : {"background", "wait", "never"}
-        What to do when a structure is not on disk: compile it in a detached helper,
-        compile it now and load it (slow: seconds), or not at all.
+        What to do when a structure is not on disk: queue it for the detached helper
+        (one compiles at a time per directory), compile it now and load it (slow:
+        seconds), or not at all. ``WMR_ADRC_COMPILE=0`` makes the first two the third.
     """
 
     def __init__(self, size: int = 16, directory="user", compile: str = "background"):

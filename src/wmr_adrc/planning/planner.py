@@ -111,7 +111,10 @@ def plan(
     problem : PlanningProblem
     options : PlannerOptions, optional
     cache : SolverCache, optional
-        Where built NLPs are kept; default :data:`~wmr_adrc.planning.nlp.DEFAULT_CACHE`.
+        Where built NLPs are kept; default :data:`~wmr_adrc.planning.nlp.DEFAULT_CACHE`,
+        which queues each new NLP structure for a background C compile (one low-priority
+        helper at a time, up to 1-2.5 GB of memory; ``WMR_ADRC_COMPILE=0`` turns it off;
+        :mod:`wmr_adrc.planning.compiled`).
     via : array_like, shape (m, 2), optional
         Plan only from the route start -> these points [m] -> goal (the route the user
         means, or one start of a multi-start); default: the route classes of the grid.
