@@ -70,6 +70,9 @@ def test_optional_modules_are_the_extras_of_pyproject():
     assert {e for *_, e in OPTIONAL.values()} == {"planner", "batch", "physics", "analysis"}
     assert extras["mujoco"] == extras["physics"]
     assert core == {"numpy", "scipy", "numba", "matplotlib", "pydantic", "tomli-w"}
+    # the version in one place: wmr_adrc.__version__, read by the build
+    assert "version" not in project and project["dynamic"] == ["version"]
+    assert _pyproject()["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "wmr_adrc.__version__"}
 
 
 def test_require_names_the_extra(monkeypatch):
