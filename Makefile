@@ -33,7 +33,7 @@ test-latest:
 
 # constraints.txt from the versions that just passed `make test-latest`
 lock: test-latest
-	{ echo "# The versions make test installs and was last run green with (make lock; do not edit by hand)."; \
+	{ echo "# The versions make test installs: the ones last resolved and tested on the platform below (make lock; do not edit by hand)."; \
 	  echo "# Resolved for: $$($(LATEST)/bin/python -c 'import platform, sys; print(platform.python_implementation(), platform.python_version(), sys.platform, platform.machine())')"; \
 	  $(LATEST)/bin/python -m pip freeze --exclude-editable --exclude wmr-adrc; } > $(CONSTRAINTS).new
 	mv $(CONSTRAINTS).new $(CONSTRAINTS)
