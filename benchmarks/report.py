@@ -1,11 +1,15 @@
 """The README's benchmark table, generated from a results file written by ``make bench``.
 
-Usage: ``python benchmarks/report.py [RESULTS.json] [README.md]`` (defaults:
-``benchmarks/results/latest.json``, ``README.md``). Replaces what stands between the
-marker comments ``<!-- bench-table:begin -->`` and ``<!-- bench-table:end -->`` in the
-README with a table of medians (min-max over the repeated runs), the command of each
-benchmark as it was run, and the machine, load averages and date; ``--print`` only
-prints the table.
+Usage: ``python benchmarks/report.py [RESULTS.json] [README.md] [--details DOCS.md]``
+(defaults: ``benchmarks/results/latest.json``, ``README.md``, and ``docs/benchmarks.md``
+beside the README when it exists). Replaces what stands between the marker comments
+``<!-- bench-table:begin -->`` and ``<!-- bench-table:end -->`` in the README with the
+headline table (medians, min-max over the repeated runs, median ratios against the
+reference tools, the command of each benchmark as it was run, the machine, load averages
+and date), and between the same markers in the details file with the full table (every
+figure of every benchmark); ``--print`` only prints the headline table. A command is
+shown without host paths: the baseline interpreter of ``--against`` is ``BASE_PYTHON``,
+any other absolute path its file name.
 """
 
 from __future__ import annotations
@@ -50,11 +54,19 @@ def ratio(entry: dict, name: str) -> str:
     return f"**{_num(m['median'])}x**{spread}"
 
 
+def _portable(arg: str, previous: str) -> str:
+    """An argument as shown: no path of the machine it ran on."""
+    if previous == "--against" or arg.startswith("--against="):
+        return "--against=BASE_PYTHON" if arg.startswith("--against=") else "BASE_PYTHON"
+    return Path(arg).name if arg.startswith(("/", "~")) else arg
+
+
 def command(entry: dict) -> str:
+    """The benchmark's command as it was run, without ``--json FILE`` and without host paths."""
     argv = list(entry.get("argv", []))
     argv = [a for i, a in enumerate(argv) if a != "--json" and (i == 0 or argv[i - 1] != "--json")]
     if argv:
-        argv[0] = "benchmarks/" + Path(argv[0]).name
+        argv = ["benchmarks/" + Path(argv[0]).name] + [_portable(a, argv[i]) for i, a in enumerate(argv[1:])]
     return "`python " + shlex.join(argv) + "`"
 
 
@@ -108,14 +120,55 @@ ROWS = {
 }
 
 
-def table(results: dict) -> str:
-    """The markdown table and a line on where and when it was measured."""
+#: the README's rows: the headline figure of each benchmark and its ratio against the reference
+HEADLINE = {
+    "bench_simulator": lambda e: (
+        "one paper run (10 s at 1 kHz)",
+        f"compiled kernel {cell(e, 'kernel_ms')}; `simulate()` {cell(e, 'simulate_ms')}",
+        f"python-control `input_output_response` {cell(e, 'python_control_ms')}, {ratio(e, 'ratio_python_control')} "
+        f"slower; scipy `solve_ivp` {cell(e, 'scipy_ms')}, {ratio(e, 'ratio_scipy')} slower",
+    ),
+    "bench_startup": lambda e: (
+        "fresh process: import, `paper-hermite`, 3 controllers",
+        f"kernels cached {cell(e, 'warm_s')}; empty numba cache {cell(e, 'cold_s')}",
+        f"baseline checkout (`--against`): cached {cell(e, 'base_warm_s')} (this / baseline {ratio(e, 'ratio_warm')}); "
+        f"empty cache {cell(e, 'base_cold_s')} (this / baseline {ratio(e, 'ratio_cold')})"
+        if "base_cold_s" in e["metrics"]
+        else "n/a (no `--against` baseline in this run)",
+    ),
+    "bench_planner": lambda e: (
+        "planning the paper problem",
+        f"{cell(e, 'ours_ms')}; in a fresh process {cell(e, 'fresh_plan_ms')}; worst penetration "
+        f"{cell(e, 'ours_penetration_m')}",
+        f"python-control `flatsys.point_to_point` {cell(e, 'python_control_s')}, {ratio(e, 'ratio_python_control')} "
+        f"slower, worst penetration {cell(e, 'python_control_penetration_m')}",
+    ),
+    "bench_batch": lambda e: (
+        f"Monte Carlo, {int(e['metrics']['variants']['median']):,} paper runs, FBADRC"
+        if "variants" in e["metrics"]
+        else "Monte Carlo, metrics only",
+        f"{cell(e, 'wall_s')}, {cell(e, 'msteps_per_s', unit='M controller steps/s')}",
+        f"`simulate()` looped in Python {cell(e, 'loop_ms_per_run')}/run, {ratio(e, 'ratio_loop')} slower; a hand-fused"
+        f" kernel of the same loop: time hand-fused / this {ratio(e, 'ratio_fused')}",
+    ),
+    "bench_realtime": ROWS["bench_realtime"],
+    "bench_physics": lambda e: (
+        "MuJoCo plant: one simulated second (1 ms steps)",
+        f"{cell(e, 'loop_ms_per_sim_s')}",
+        f"1000 bare `mj_step` calls from Python {cell(e, 'bare_ms_per_1000')} (this / bare {ratio(e, 'ratio_bare')})",
+    ),
+}
+
+
+def table(results: dict, rows: dict | None = None) -> str:
+    """The markdown table (``rows``: default the README's :data:`HEADLINE`) and where and when it was measured."""
+    rows = HEADLINE if rows is None else rows
     lines = [
         "| benchmark | command | wmr-adrc: median (min-max of the runs) | reference tool (median ratio) |",
         "|---|---|---|---|",
     ]
     machines, notes = [], []
-    for name, row in ROWS.items():
+    for name, row in rows.items():
         e = results.get(name)
         if e is None:
             continue
@@ -127,15 +180,21 @@ def table(results: dict) -> str:
         )
         lb = "/".join(f"{x:g}" for x in e["load_before"]) or "n/a"
         la = "/".join(f"{x:g}" for x in e["load_after"]) or "n/a"
-        notes.append(f"`{name}` {e['date']}, {e['repeats']} run(s), load average (1/5/15 min) {lb} before, {la} after")
+        date = e["date"][:16].replace("T", " ") + " UTC" if e["date"].endswith("+00:00") else e["date"]
+        notes.append(f"`{name}` {date}, {e['repeats']} run(s), load average (1/5/15 min) {lb} before, {la} after")
     if len(lines) == 2:
         raise SystemExit("report.py: the results file has none of the benchmarks " + ", ".join(ROWS))
     where = "; ".join(dict.fromkeys(machines))
     out = [
         *lines,
         "",
-        f"Measured on {where}. " + "; ".join(notes) + ".",
-        "Generated by `python benchmarks/report.py` from `benchmarks/results/latest.json` (written by `make bench`).",
+        f"Medians of the runs (min-max of the runs; ratios per run). Measured on {where}. " + "; ".join(notes) + ".",
+        "Generated by `python benchmarks/report.py` from `benchmarks/results/latest.json` (written by `make bench`)"
+        + (
+            "; `BASE_PYTHON` is the baseline checkout's interpreter (`make bench BENCH_BASE_PYTHON=...`)."
+            if any("BASE_PYTHON" in line for line in lines)
+            else "."
+        ),
     ]
     return "\n".join(out)
 
@@ -152,6 +211,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", nargs="?", default=str(ROOT / "benchmarks" / "results" / "latest.json"))
     ap.add_argument("readme", nargs="?", default=str(ROOT / "README.md"))
+    ap.add_argument("--details", default=None, help="the full table's file (default: docs/benchmarks.md beside README)")
     ap.add_argument("--print", action="store_true", help="print the table, change nothing")
     args = ap.parse_args(argv)
     try:
@@ -165,6 +225,10 @@ def main(argv=None) -> int:
     readme = Path(args.readme)
     readme.write_text(replace_between(readme.read_text(), t))
     print(f"wrote the benchmark table of {args.results} into {readme}")
+    details = Path(args.details) if args.details else readme.parent / "docs" / "benchmarks.md"
+    if args.details or details.exists():
+        details.write_text(replace_between(details.read_text(), table(results, ROWS)))
+        print(f"wrote the full benchmark table into {details}")
     return 0
 
 
