@@ -95,3 +95,36 @@ def test_a_tiny_benchmark_run_writes_the_file(tmp_path):
     m = e["metrics"]["update_us"]
     assert m["min"] <= m["median"] <= m["max"] and m["median"] > 0
     assert "update()" in report.table({"bench_realtime": e})
+
+
+def test_report_shows_no_host_path_and_writes_the_full_table(tmp_path):
+    argv = ("/home/u/wt/benchmarks/bench_startup.py", "--repeats", "3", "--json", "/home/u/x.json")
+    res = {
+        "bench_startup": _entry(
+            {
+                "warm_s": (1.0, 0.9, 1.4),
+                "cold_s": (15.0, 14.0, 15.2),
+                "base_warm_s": (0.8, 0.8, 0.9),
+                "base_cold_s": (6.7, 6.4, 7.5),
+                "ratio_warm": (1.2, 1.0, 1.6),
+                "ratio_cold": (2.2, 2.0, 2.3),
+            },
+            argv=(*argv, "--against", "/work/wt/base/.venv/bin/python"),
+        ),
+        "bench_realtime": _entry(
+            {"update_us": (2.0, 1.9, 2.4)}, argv=("/root/b/bench_realtime.py", "--out", "/tmp/u/o")
+        ),
+    }
+    t = report.table(res)
+    assert "/home/" not in t and "/work/" not in t and "/root/" not in t and "/tmp/" not in t
+    assert "`python benchmarks/bench_startup.py --repeats 3 --against BASE_PYTHON`" in t and "BASE_PYTHON` is" in t
+    assert "`python benchmarks/bench_realtime.py --out o`" in t
+    readme, details = tmp_path / "README.md", tmp_path / "docs" / "benchmarks.md"
+    details.parent.mkdir()
+    for f in (readme, details):
+        f.write_text(f"{report.BEGIN}\n{report.END}\n")
+    (tmp_path / "r.json").write_text(json.dumps(res))
+    assert report.main([str(tmp_path / "r.json"), str(readme)]) == 0
+    full = details.read_text()
+    assert "15 (14-15.2)" in full and "empty numba cache (everything compiles)" in full  # the full rows
+    assert "(everything compiles)" not in readme.read_text() and "15 (14-15.2)" in readme.read_text()

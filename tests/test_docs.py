@@ -14,9 +14,11 @@ Fenced blocks by their language tag:
 - ``text``: output or a listing, not code.
 
 A block preceded by ``<!-- docs-test: skip -->`` is illustrative only and not run (keep
-that rare). A block without a language tag fails the test, so nothing escapes by
-omission. The README's ``pycon`` blocks are run by pytest's ``--doctest-glob`` already
-(pyproject), so here the README's blocks are checked for their tags and commands only.
+that rare). A block without a language tag, or an indented (unfenced) code block, fails
+the test, so nothing escapes by omission; so does a machine path (a home directory, this
+machine's work tree) anywhere in the README or a guide. The README's ``pycon`` blocks are
+run by pytest's ``--doctest-glob`` already (pyproject), so here the README's blocks are
+checked for their tags and commands only.
 """
 
 from __future__ import annotations
@@ -40,7 +42,9 @@ GUIDES = ["simulate.md", "planner.md", "realtime.md", "physics.md", "batch.md", 
 #: optional packages a guide's examples need (skipped, not failed, where an extra is missing)
 NEEDS = {"planner.md": ["casadi"], "physics.md": ["mujoco"], "batch.md": ["pyarrow"], "analysis.md": ["control"]}
 LANGS = {"python", "pycon", "sh", "toml", "text"}
-FENCE = re.compile(r"^(?:<!-- docs-test: (?P<mark>skip|parse) -->\n)?```(?P<lang>[^\n`]*)\n(?P<body>.*?)^```\s*$", re.M | re.S)
+FENCE = re.compile(
+    r"^(?:<!-- docs-test: (?P<mark>skip|parse) -->\n)?```(?P<lang>[^\n`]*)\n(?P<body>.*?)^```\s*$", re.M | re.S
+)
 #: a path on one machine: a user's home, this project's work tree, a user's temporary file
 MACHINE_PATH = re.compile(r"(?<![\w.])(/work/|/root/|/home/\w|/Users/\w|/tmp/[\w.-]+/)")
 VENV_BIN = Path(sys.executable).parent
@@ -53,6 +57,19 @@ def blocks(path: Path):
         (m["lang"].strip(), m["mark"], m["body"], text.count("\n", 0, m.start("lang")) + 1)
         for m in FENCE.finditer(text)
     ]
+
+
+def indented_blocks(path: Path) -> list[int]:
+    """Lines that open an indented (unfenced) code block: 4 spaces after a blank line, outside fences."""
+    found, fenced, prev = [], False, ""
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        if line.lstrip().startswith("```"):
+            fenced = not fenced
+        elif not fenced and line.startswith("    ") and line.strip() and not prev.strip():
+            if not line.lstrip().startswith(("- ", "* ", "|")):
+                found.append(n)
+        prev = line
+    return found
 
 
 def commands(body: str) -> list[str]:
@@ -125,7 +142,8 @@ def test_guide_starts_with_a_runnable_example(guide):
 def test_every_block_is_labelled_and_paths_are_portable(path):
     text = path.read_text()
     assert not MACHINE_PATH.search(text), f"{path.name}: a machine path: {MACHINE_PATH.search(text)[0]!r}"
-    for lang, mark, body, line in blocks(path):
+    assert not indented_blocks(path), f"{path.name}: indented code blocks at lines {indented_blocks(path)}; fence them"
+    for lang, _mark, body, line in blocks(path):
         assert lang in LANGS, f"{path.name}:{line}: a block tagged {lang!r}; use one of {sorted(LANGS)}"
         if lang == "toml":
             tomllib.loads(body)
@@ -166,5 +184,24 @@ def test_guide_examples_run(guide, tmp_path, monkeypatch):
             out: list[str] = []
             result = runner.run(test, out=out.append, clear_globs=False)
             assert result.failed == 0, "".join(out)
+            ns.update(test.globs)  # a DocTest runs on a copy: later blocks see its names
         elif lang == "sh":
             _run_shell(body, mark, cwd, where)
+
+
+def test_the_harness_finds_what_it_must(tmp_path):
+    md = tmp_path / "x.md"
+    md.write_text("Text\n\n    an indented block\n\n```sh\n$ wmr-adrc run a \\\n  --out b  # c\n```\n")
+    assert indented_blocks(md) == [3]
+    ((lang, mark, body, line),) = blocks(md)
+    assert (lang, mark, line) == ("sh", None, 5)
+    assert [shlex.split(c) for c in commands(body)] == [["wmr-adrc", "run", "a", "--out", "b"]]
+    md.write_text("<!-- docs-test: parse -->\n```sh\nwmr-adrc sweep x.toml\n```\n\n```\nuntagged\n```\n")
+    assert [(b[0], b[1]) for b in blocks(md)] == [("sh", "parse"), ("", None)]
+    assert MACHINE_PATH.search("--against /work/wt/base/.venv/bin/python")
+    assert MACHINE_PATH.search("see /home/someone/x") and MACHINE_PATH.search("/root/.cache")
+    assert not MACHINE_PATH.search("~/.cache/wmr-adrc/planner, $XDG_CACHE_HOME, a `/tmp` script, $(mktemp -d)")
+    with pytest.raises(SystemExit):
+        _parse_only("wmr-adrc run paper --no-such-flag")
+    with pytest.raises(AssertionError, match="no script"):
+        _parse_only("python examples/no_such_example.py")
