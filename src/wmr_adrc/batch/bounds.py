@@ -106,7 +106,7 @@ def check_steps(
         bound = integer(f"{where}max_steps", d["max_steps"], minimum=1)
     steps = study_steps(d, runs, scn, physics)
     if steps > bound:
-        hours = steps / 13e6 / 3600  # at the 13 M controller steps/s of benchmarks/bench_batch.py (README)
+        hours = steps / 13e6 / 3600  # at bench_batch.py's 13 M controller steps/s per core (docs/development/)
         raise ConfigError(
             f"{where}study work: {runs:,} runs x {steps // max(runs, 1):,} controller samples"
             f"{' (MuJoCo steps x ' + str(PHYSICS_STEP_COST) + ')' if physics else ''} = "

@@ -72,7 +72,7 @@ def _piece_runs(packed) -> int:
 #: Kernel threads on the local pool beyond ``workers``: one, to run while another waits for
 #: the GIL to take its next piece (the builder holds it ~40 % of the time). 10,000 variants
 #: of the paper scenario on 2 cores, alternated 4 times: 4.23-4.71 s and 1.93-1.95 cores
-#: busy with it, 4.37-4.74 s and 1.87-1.91 without (2026-12-17; docs/batch.md)
+#: busy with it, 4.37-4.74 s and 1.87-1.91 without (2026-12-17; docs/development/batch-log.md)
 SPARE_THREADS = 1
 
 
