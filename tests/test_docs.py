@@ -205,3 +205,16 @@ def test_the_harness_finds_what_it_must(tmp_path):
         _parse_only("wmr-adrc run paper --no-such-flag")
     with pytest.raises(AssertionError, match="no script"):
         _parse_only("python examples/no_such_example.py")
+
+
+@pytest.mark.parametrize(
+    "path",
+    [README, *(DOCS / g for g in GUIDES), DOCS / "benchmarks.md", *sorted((DOCS / "development").glob("*.md"))],
+    ids=lambda p: str(p.relative_to(ROOT)),
+)
+def test_local_links_resolve(path):
+    """Every relative link of the README and the docs names a file that exists (install.md is written elsewhere)."""
+    for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text()):
+        if "://" in target or target.endswith("install.md"):
+            continue
+        assert (path.parent / target).exists(), f"{path.relative_to(ROOT)}: a link to {target}, which does not exist"
