@@ -3,7 +3,8 @@
 Fenced blocks by their language tag:
 
 - ``python``: executed, each guide's blocks in order in one namespace, in a temporary
-  working directory where ``docs/`` and ``examples/`` of the repository are visible;
+  working directory where ``docs/``, ``examples/`` and ``benchmarks/`` of the repository
+  are visible;
 - ``pycon``: run as a doctest (the printed output is checked), same namespace;
 - ``sh``: every command line (``wmr-adrc ...``, ``python examples/...``) is run there
   with the venv's interpreter and script and must exit 0; a block preceded by the
@@ -39,6 +40,8 @@ DOCS = ROOT / "docs"
 README = ROOT / "README.md"
 #: the user guides, one per task (docs/development/ holds the history and is not a guide)
 GUIDES = ["simulate.md", "planner.md", "realtime.md", "physics.md", "batch.md", "analysis.md"]
+#: every page of docs/ whose blocks run (the guides and the benchmark page)
+PAGES = [*GUIDES, "benchmarks.md"]
 #: optional packages a guide's examples need (skipped, not failed, where an extra is missing)
 NEEDS = {"planner.md": ["casadi"], "physics.md": ["mujoco"], "batch.md": ["pyarrow"], "analysis.md": ["control"]}
 LANGS = {"python", "pycon", "sh", "toml", "text"}
@@ -91,7 +94,7 @@ def commands(body: str) -> list[str]:
 
 
 def _workdir(tmp_path: Path) -> Path:
-    for name in ("docs", "examples"):
+    for name in ("docs", "examples", "benchmarks"):
         (tmp_path / name).symlink_to(ROOT / name)
     return tmp_path
 
@@ -138,7 +141,7 @@ def test_guide_starts_with_a_runnable_example(guide):
     assert first_section < 0 or text.count("\n", 0, first_section) + 1 > line, f"docs/{guide}: example after a section"
 
 
-@pytest.mark.parametrize("path", [README, *(DOCS / g for g in GUIDES)], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", [README, *(DOCS / g for g in PAGES)], ids=lambda p: p.name)
 def test_every_block_is_labelled_and_paths_are_portable(path):
     text = path.read_text()
     assert not MACHINE_PATH.search(text), f"{path.name}: a machine path: {MACHINE_PATH.search(text)[0]!r}"
@@ -165,7 +168,7 @@ def test_the_guides_are_linked_from_the_readme():
     assert "(docs/install.md)" in text
 
 
-@pytest.mark.parametrize("guide", GUIDES)
+@pytest.mark.parametrize("guide", PAGES)
 def test_guide_examples_run(guide, tmp_path, monkeypatch):
     for mod in NEEDS.get(guide, []):
         pytest.importorskip(mod)
@@ -209,7 +212,7 @@ def test_the_harness_finds_what_it_must(tmp_path):
 
 @pytest.mark.parametrize(
     "path",
-    [README, *(DOCS / g for g in GUIDES), DOCS / "benchmarks.md", *sorted((DOCS / "development").glob("*.md"))],
+    [README, *(DOCS / g for g in PAGES), *sorted((DOCS / "development").glob("*.md"))],
     ids=lambda p: str(p.relative_to(ROOT)),
 )
 def test_local_links_resolve(path):
