@@ -17,24 +17,25 @@ The package's parts stand in this order; a part imports only parts before it (a 
 checks every import, at the top of a module or inside a function):
 
 1. ``errors``        the error hierarchy
-2. ``validation``    settings checks (one-line errors naming the key)
-3. ``jit``           compiled kernels with a cache that is never stale
-4. ``robot``         wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, robot settings, cos_sin
-5. ``flatness``      flat outputs (10)-(12), decoupling matrix B_r (15)
-6. ``trajectories``  references: flat outputs and derivatives at any time
-7. ``observers``     extended state observers (35)-(41), discretised
-8. ``controllers``   FBTC (23), FSMC (59), FBADRC (47), the actuator stage
-9. ``planning``      the optimal B-spline reference
-10. ``settings``     the scenario and its sections, checked on construction
-11. ``plotting``     figures (matplotlib, without pyplot's global state); it draws results, never simulates
-12. ``simulation``   compiled closed loop, :func:`simulate`, its metrics
-13. ``realtime``     the controller for a real loop
-14. ``physics``      the MuJoCo plant (contact friction, mass, motors)
-15. ``plants``       the plant chosen per scenario (``[plant] kind``): :func:`simulate`
-16. ``scenario``     TOML scenario files and the built-in scenarios
-17. ``batch``        robustness studies (threads, processes, Dask; Parquet)
-18. ``analysis``     stability (54)-(55), frequency analysis, tuning
-19. ``cli``          the ``wmr-adrc`` command
+2. ``outputs``       output directories replaced whole or not at all (staged beside, swapped by rename)
+3. ``validation``    settings checks (one-line errors naming the key)
+4. ``jit``           compiled kernels with a cache that is never stale
+5. ``robot``         wheel maps (2)-(4), ideal (1) and uncertain (24) kinematics, robot settings, cos_sin
+6. ``flatness``      flat outputs (10)-(12), decoupling matrix B_r (15)
+7. ``trajectories``  references: flat outputs and derivatives at any time
+8. ``observers``     extended state observers (35)-(41), discretised
+9. ``controllers``   FBTC (23), FSMC (59), FBADRC (47), the actuator stage
+10. ``planning``     the optimal B-spline reference
+11. ``settings``    the scenario and its sections, checked on construction
+12. ``plotting``    figures (matplotlib, without pyplot's global state); it draws results, never simulates
+13. ``simulation``  compiled closed loop, :func:`simulate`, its metrics
+14. ``realtime``    the controller for a real loop
+15. ``physics``     the MuJoCo plant (contact friction, mass, motors)
+16. ``plants``      the plant chosen per scenario (``[plant] kind``): :func:`simulate`
+17. ``scenario``    TOML scenario files and the built-in scenarios
+18. ``batch``       robustness studies (threads, processes, Dask; Parquet)
+19. ``analysis``    stability (54)-(55), frequency analysis, tuning
+20. ``cli``         the ``wmr-adrc`` command
 """
 
 from __future__ import annotations
@@ -120,6 +121,7 @@ __version__ = "0.1.0"
 #: the layer order of the package's parts (see the module docstring); lower never imports higher
 LAYERS = (
     ("errors",),
+    ("outputs",),
     ("validation",),
     ("jit",),
     ("robot",),

@@ -30,6 +30,14 @@ class PlanningError(WmrAdrcError, RuntimeError):
         self.report = report or {}
 
 
+class OutputError(WmrAdrcError):
+    """An output directory or file cannot be written (not a directory, read-only, disk full, file-size limit).
+
+    Raised before the work where the target can be checked, and otherwise with the
+    target left as it was (:mod:`wmr_adrc.outputs`).
+    """
+
+
 class MeasurementError(WmrAdrcError, ValueError):
     """A measurement fed to the real-time controller is unusable (non-finite, wrong shape, stale)."""
 

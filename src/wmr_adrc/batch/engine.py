@@ -34,6 +34,7 @@ from wmr_adrc.batch.study import Study
 from wmr_adrc.batch.summary import summary_table
 from wmr_adrc.batch.variants import PhysicsVariant, Variant, VariantBuilder
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.outputs import OutputDir, storage_errors, write_text_atomic
 from wmr_adrc.settings import Scenario, scenario_to_dict
 from wmr_adrc.simulation.metrics import metrics_from_accumulators
 
@@ -131,7 +132,8 @@ def run_study(
     workers = resolve_workers(workers)
     conn = dask_connect(scheduler, workers) if engine == "dask" else None  # before writing anything
     try:
-        done = prepare_output(study, out, resume)
+        with storage_errors(f"--out: cannot write {out}"):
+            done = prepare_output(study, out, resume)
     except BaseException:
         if conn is not None:
             conn[0].close()
@@ -159,22 +161,26 @@ def run_study(
     t0 = time.perf_counter()
     ran = 0
     chunks = local_chunks(study, todo, workers) if conn is None else dask_chunks(study, todo, *conn)
+    kept = "the finished chunks are kept: --resume completes the study"
     try:
-        for chunk, table, series in chunks:
-            write_chunk(out, chunk, table, series)
-            ran += table.num_rows
-            bar.update(table.num_rows)
+        with storage_errors(f"--out: cannot write a chunk into {out}", kept):
+            for chunk, table, series in chunks:
+                write_chunk(out, chunk, table, series)
+                ran += table.num_rows
+                bar.update(table.num_rows)
     finally:
         bar.close()
     elapsed = time.perf_counter() - t0
     table = read_results(out)
     _check_complete(study, table, out)
     text = summary_table(table, study)
-    (out / "summary.txt").write_text(text + "\n")
-    if figures:
+    with storage_errors(f"--out: cannot write {out / 'summary.txt'}", kept):
+        write_text_atomic(out / "summary.txt", text + "\n")
+    if figures:  # figures/ is replaced whole: all of this summary's figures, or the earlier ones
         from wmr_adrc.plotting.sweep import save_sweep_figures
 
-        save_sweep_figures(table, study, out / "figures")
+        with OutputDir(out / "figures", produces=("*.png",)) as fig_dir:
+            save_sweep_figures(table, study, fig_dir)
     return StudyResult(out=out, table=table, summary=text, elapsed=elapsed, ran_runs=ran)
 
 

@@ -5,7 +5,7 @@ Output directory::
     study.json            the study and its fingerprint (checked by --resume)
     runs/chunk-NNNNNN.parquet   one file per finished chunk, written atomically
     series/run-NNNNNNN.parquet  decimated time series of the runs in output.record
-    summary.txt, figures/*.png  at the end
+    summary.txt, figures/*.png  at the end (summary.txt renamed into place, figures/ swapped in whole)
 
 A killed study loses only its unfinished chunks; ``resume=True`` runs just those.
 """

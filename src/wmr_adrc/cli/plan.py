@@ -5,8 +5,9 @@ Reads the file's ``[reference]`` table (``kind = "optimal"``; see
 top-level ``duration``; ``plan paper`` plans the built-in paper problem. Writes
 ``spline.json`` (loadable by ``[reference] kind = "spline"``, ``file = ...``),
 ``report.json`` and ``plan.png`` into ``--out`` (default ``out/<file stem>``) and prints a
-short summary. Errors of the project hierarchy propagate to the CLI main, which prints
-them as one line (exit status 2).
+short summary. The three files are replaced together or not at all (:mod:`wmr_adrc.outputs`);
+``--out`` is checked before the plan is computed. Errors of the project hierarchy propagate
+to the CLI main, which prints them as one line (exit status 2).
 """
 
 from __future__ import annotations
@@ -18,6 +19,10 @@ import pathlib
 from typing import TYPE_CHECKING
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.outputs import OutputDir, write_text_atomic
+
+#: what ``plan`` writes into ``--out``; a new plan replaces these and keeps any other file there
+PLAN_OUTPUTS = ("spline.json", "report.json", "plan.png", "*.tmp")
 
 if TYPE_CHECKING:
     from wmr_adrc.planning import PlannerOptions, PlanningProblem
@@ -86,12 +91,13 @@ def run(args: argparse.Namespace) -> int:
 
     problem, options, stem = load_problem(args.file)
     out = pathlib.Path(args.out) if args.out else pathlib.Path("out") / stem
-    ref = plan(problem, options)
-    rep = ref.report
-    out.mkdir(parents=True, exist_ok=True)
-    ref.save(out / "spline.json")
-    (out / "report.json").write_text(json.dumps(_jsonable(rep.to_dict()), indent=1) + "\n")
-    plot_plan(ref, problem, rep, out / "plan.png")
+    outdir = OutputDir(out, produces=PLAN_OUTPUTS)  # checked before the plan; the three files appear together
+    with outdir as tmp:
+        ref = plan(problem, options)
+        rep = ref.report
+        ref.save(tmp / "spline.json")
+        write_text_atomic(tmp / "report.json", json.dumps(_jsonable(rep.to_dict()), indent=1) + "\n")
+        plot_plan(ref, problem, rep, tmp / "plan.png")
     clear = ", ".join(f"{o['name']} {o['min_distance']:.4f} m" for o in rep.obstacles) or "no obstacles"
     print(f"planned {stem}: {rep.status} ({rep.solver_status}) in {1e3 * rep.solve_time:.0f} ms, {rep.rounds} round(s)")
     print(

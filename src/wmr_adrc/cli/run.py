@@ -4,18 +4,30 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from wmr_adrc.controllers.laws import CONTROLLER_KINDS
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.outputs import OutputDir, write_text_atomic
 from wmr_adrc.settings.physics import PLANT_KINDS
 
 if TYPE_CHECKING:
     from wmr_adrc.settings import Scenario
+
+#: what ``run`` writes into ``--out`` (with ``--analysis``: analysis.json, frequency.csv and its figures);
+#: a new run replaces all of these and keeps any other file there
+RUN_OUTPUTS = (
+    "metrics.json",
+    "scenario.toml",
+    "robot.xml",
+    "timeseries_*.csv",
+    "analysis.json",
+    "frequency.csv",
+    "*.png",
+    "*.tmp",  # half-written files an older version could leave
+)
 
 #: default bound on the memory of a run's records [GiB] (``--max-memory`` raises it)
 MAX_MEMORY_GIB = 1.0
@@ -49,9 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def write_json(path: Path, data: Any) -> None:
     """Write JSON atomically (temporary file, then rename): never half-written."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def results_table(metrics: dict) -> str:
@@ -91,23 +101,6 @@ def check_run_size(scenario: Scenario, n_controllers: int, max_gib: float) -> No
         )
 
 
-def install(tmp: Path, out: Path) -> None:
-    """Move the finished outputs from ``tmp`` into ``out``; drop time series of an earlier run that this one replaces.
-
-    Every file was complete before the first is moved, so a failed run leaves ``out`` as it was.
-    """
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot create {out}: {exc.strerror}") from None
-    new = {f.name for f in tmp.iterdir()}
-    for old in out.glob("timeseries_*.csv"):
-        if old.name not in new:
-            old.unlink()
-    for f in tmp.iterdir():
-        shutil.move(str(f), str(out / f.name))
-
-
 def run(args: argparse.Namespace) -> int:
     from wmr_adrc.plants import simulate_all
     from wmr_adrc.scenario import load_scenario, scenario_to_toml
@@ -129,10 +122,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--max-memory: must be > 0, got {args.max_memory:g}")
     check_run_size(scenario, len(ctrls), args.max_memory)
     out = Path(args.out) if args.out else Path("out") / scenario.name
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out: {out} exists and is not a directory")
-    with tempfile.TemporaryDirectory(prefix="wmr-adrc-run-") as tmpname:
-        tmp = Path(tmpname)
+    outdir = OutputDir(out, produces=RUN_OUTPUTS)  # checked before the work; built beside it, swapped in whole
+    with outdir as tmp:
         results = simulate_all(scenario, ctrls)
         metrics = {name: r.metrics for name, r in results.items()}
         for name, r in results.items():
@@ -156,7 +147,6 @@ def run(args: argparse.Namespace) -> int:
                 scenario, tmp, figures=not args.no_figures, noise_xy=float(getattr(sensor, "noise_xy", 0.0) or 0.0)
             )
             figures = [*figures, *(tmp / f for f in files)]
-        install(tmp, out)
     s = scenario
     print(f"scenario {s.name}: {s.duration:g} s, dt {s.dt:g} s, sample_time {s.sample_time:g} s, plant {s.plant.kind}")
     print(results_table(metrics))

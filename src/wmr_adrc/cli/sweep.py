@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from wmr_adrc.errors import ConfigError, WmrAdrcError
+from wmr_adrc.outputs import check_writable_dir
 
 if TYPE_CHECKING:
     from wmr_adrc.batch import Study
@@ -96,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"{flag}: must be >= 1, got {v}")
     study = load_study(args.study, max_runs=args.max_runs, max_steps=args.max_steps)
     out = Path(args.out) if args.out else Path("out") / f"sweep-{study.name}"
+    check_writable_dir(out)  # before the estimate's runs
     workers = resolve_workers(args.workers)
     est = estimate_wall_time(study, workers)
     print(

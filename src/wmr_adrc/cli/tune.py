@@ -7,7 +7,8 @@ measured metrics next to the predicted ones (see :mod:`wmr_adrc.analysis.tuning`
 
 Writes to ``--out`` (default ``out/NAME-tune``): ``tune.json`` (recommendation, rounds,
 predicted and measured metrics), ``tradeoff.csv`` (the whole grid), ``tradeoff.png``
-and ``tuned.toml`` (the scenario with the recommended gains). Exit status 0 when the
+and ``tuned.toml`` (the scenario with the recommended gains), replaced together or not at
+all (:mod:`wmr_adrc.outputs`; ``--out`` is checked before the work). Exit status 0 when the
 simulated recommendation meets the target, 1 when it does not or nothing in the grid is
 predicted to, 2 on bad input.
 """
@@ -16,12 +17,17 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.outputs import OutputDir, write_text_atomic
+
+#: what ``tune`` writes into ``--out``; a new run replaces these and keeps any other file there
+TUNE_OUTPUTS = ("tune.json", "tradeoff.csv", "tradeoff.png", "tuned.toml", "*.tmp")
 
 if TYPE_CHECKING:
     from wmr_adrc.analysis.tuning import TuningResult
@@ -72,12 +78,12 @@ def _floats(key: str, text: str) -> list[float]:
 
 
 def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(rows)
-    tmp.replace(path)
+    """Write a CSV file atomically (temporary file, then rename)."""
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    write_text_atomic(path, buf.getvalue())
 
 
 def _fmt(v, spec=".4g"):
@@ -174,46 +180,42 @@ def run(args: argparse.Namespace) -> int:
         lo = min(base[0], args.observer_bandwidth_max / 2)
         omegas = np.logspace(math.log10(lo), math.log10(args.observer_bandwidth_max), 48)
     out = Path(args.out) if args.out else Path("out") / f"{scenario.name}-tune"
-    result = tune(
-        scenario,
-        args.target,
-        args.noise_xy,
-        max_command_noise=args.max_command_noise,
-        margin=args.margin,
-        controller_bandwidths=gammas,
-        observer_bandwidths=omegas,
-        verify=not args.no_verify,
-        max_saturation=args.max_saturation,
-    )
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot create {out}: {exc.strerror}") from None
-    fields = [
-        "controller_bandwidth",
-        "observer_bandwidth",
-        "predicted_rmse",
-        "rmse_disturbance",
-        "max_error",
-        "tau_rmse",
-        "noise_gain",
-        "command_noise",
-        "spectral_radius",
-    ]
-    write_csv(out / "tradeoff.csv", fields, [[getattr(p, f) for f in fields] for p in result.points])
-    write_json(out / "tune.json", result.as_dict())
-    written = ["tune.json", "tradeoff.csv"]
-    if result.recommendation is not None:
-        tmp = out / "tuned.toml.tmp"
-        tmp.write_text(scenario_to_toml(tuned_scenario(scenario, result.recommendation)))
-        tmp.replace(out / "tuned.toml")
-        written.append("tuned.toml")
-    if not args.no_figures:
-        from wmr_adrc.plotting.frequency import plot_tradeoff
+    outdir = OutputDir(out, produces=TUNE_OUTPUTS)  # checked before the work; the set appears whole
+    with outdir as tmp:
+        result = tune(
+            scenario,
+            args.target,
+            args.noise_xy,
+            max_command_noise=args.max_command_noise,
+            margin=args.margin,
+            controller_bandwidths=gammas,
+            observer_bandwidths=omegas,
+            verify=not args.no_verify,
+            max_saturation=args.max_saturation,
+        )
+        fields = [
+            "controller_bandwidth",
+            "observer_bandwidth",
+            "predicted_rmse",
+            "rmse_disturbance",
+            "max_error",
+            "tau_rmse",
+            "noise_gain",
+            "command_noise",
+            "spectral_radius",
+        ]
+        write_csv(tmp / "tradeoff.csv", fields, [[getattr(p, f) for f in fields] for p in result.points])
+        write_json(tmp / "tune.json", result.as_dict())
+        written = ["tune.json", "tradeoff.csv"]
+        if result.recommendation is not None:
+            write_text_atomic(tmp / "tuned.toml", scenario_to_toml(tuned_scenario(scenario, result.recommendation)))
+            written.append("tuned.toml")
+        if not args.no_figures:
+            from wmr_adrc.plotting.frequency import plot_tradeoff
 
-        fig = plot_tradeoff(result, title=f"{scenario.name}: FBADRC tuning for rmse_after <= {args.target:g} m")
-        fig.savefig(out / "tradeoff.png", dpi=110)
-        written.append("tradeoff.png")
+            fig = plot_tradeoff(result, title=f"{scenario.name}: FBADRC tuning for rmse_after <= {args.target:g} m")
+            fig.savefig(tmp / "tradeoff.png", dpi=110)
+            written.append("tradeoff.png")
     print(report(result, scenario))
     print(f"wrote {out}/" + ", ".join(written))
     if result.recommendation is None:

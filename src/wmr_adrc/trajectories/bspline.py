@@ -174,11 +174,12 @@ class BSplineReference(Reference):
         return cls(data["knots"], data["coefficients"], data["degree"], data.get("duration"))
 
     def save(self, path: str | pathlib.Path) -> pathlib.Path:
-        """Write the spline as JSON to ``path``; returns the path."""
+        """Write the spline as JSON to ``path`` (whole or not at all: a temporary file renamed); returns the path."""
+        from wmr_adrc.outputs import write_text_atomic
+
         path = pathlib.Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        return path
+        return write_text_atomic(path, json.dumps(self.to_dict(), indent=1) + "\n")
 
     @classmethod
     def load(cls, path: str | pathlib.Path) -> BSplineReference:
