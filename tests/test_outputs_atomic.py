@@ -382,3 +382,39 @@ def test_sweep_out_checked_before_the_estimate(tmp_path, capsys):
     assert main(["sweep", "paper-robustness", "--out", str(f)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "exists and is not a directory" in err
+
+
+def test_sweep_under_a_file_size_limit_is_one_line_then_resumes(tmp_path):
+    study = tmp_path / "st.toml"
+    study.write_text(
+        'scenario = "paper-hermite"\ncontrollers = ["fbadrc"]\n[set]\nduration = 1.0\n"metrics.after" = 0.5\n'
+        '[[param]]\nkey = "slip.mu_t"\nrange = [0.0, 0.5, 3]\n'
+    )
+    # compiled kernels cached first: the child under the limit writes only the study's files
+    assert main(["sweep", str(study), "--out", str(tmp_path / "warm"), "--no-progress", "--no-figures"]) == 0
+    out = tmp_path / "sw"
+    cmd = [sys.executable, "-m", "wmr_adrc.cli.main", "sweep", str(study), "--out", str(out), "--no-progress"]
+    # study.json (about 2.4 KB) fits, a chunk (about 6.4 KB) does not
+    r = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=_fsize_limit(4000))
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and "File too large; the finished chunks are kept" in r.stderr, r.stderr
+    assert not list((out / "runs").glob("chunk-*.parquet"))
+    r = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert len(list((out / "runs").glob("chunk-*.parquet"))) == 3
+    assert names(out / "figures") == ["distribution.png"] and (out / "summary.txt").read_text().count("fbadrc") == 1
+    assert [p.name for p in out.glob(".*")] == [] and [p.name for p in (out / "runs").glob(".*")] == []
+
+
+def test_tune_out_checked_before_the_work(tiny, tmp_path, monkeypatch, capsys):
+    import wmr_adrc.analysis.tuning
+
+    def no(*a, **k):
+        raise AssertionError("tuned before --out was checked")
+
+    monkeypatch.setattr(wmr_adrc.analysis.tuning, "tune", no)
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["tune", str(tiny), "--target", "0.01", "--out", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{f} exists and is not a directory" in err

@@ -167,10 +167,10 @@ def is_storage_error(exc: BaseException) -> bool:
 
 
 def _reason(exc: OSError) -> str:
-    if exc.strerror:
-        return exc.strerror
     text = str(exc)
-    return next((os.strerror(e) for e in STORAGE_ERRNOS if os.strerror(e) in text), text.splitlines()[0])
+    if exc.errno is None:  # pyarrow: "Error writing bytes to file. Detail: [errno 27] File too large"
+        return next((os.strerror(e) for e in STORAGE_ERRNOS if os.strerror(e) in text), text.splitlines()[0])
+    return exc.strerror or os.strerror(exc.errno)
 
 
 @contextlib.contextmanager
