@@ -192,6 +192,25 @@ def test_targets_that_cannot_be_swapped_are_one_line(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
+def test_the_new_directory_keeps_the_old_ones_mode_and_a_link_to_it_stays(tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    real.chmod(0o750)
+    (real / "a.txt").write_text("old")
+    link = tmp_path / "o"
+    link.symlink_to(real)
+    with OutputDir(link, produces=("a.txt",)) as d:
+        (d / "a.txt").write_text("new")
+    assert link.is_symlink() and (link / "a.txt").read_text() == "new"
+    assert real.stat().st_mode & 0o777 == 0o750 and sorted(p.name for p in tmp_path.iterdir()) == ["o", "real"]
+
+
+def test_a_written_name_missing_from_produces_is_refused(tmp_path):
+    with pytest.raises(RuntimeError, match="not declared"), OutputDir(tmp_path / "o", produces=("a.txt",)) as d:
+        (d / "b.txt").write_text("x")
+    assert list(tmp_path.iterdir()) == []
+
+
 # --- a small filesystem: real ENOSPC, and read-only ---------------------------------------
 
 

@@ -354,6 +354,9 @@ class OutputDir:
     def commit(self) -> None:
         """Swap the staged set into place (the steps of the module docstring)."""
         t, stage = self.target, self.stage
+        stray = sorted(e.name for e in stage.iterdir() if not self._ours(e.name))
+        if stray:  # a name missing from ``produces`` would survive as a stale file of this run
+            raise RuntimeError(f"{t}: {stray} written but not declared in produces={self.produces}")
         _step("staged")
         old_fd = None
         if t.is_dir():

@@ -25,8 +25,13 @@ RUN_OUTPUTS = (
     "timeseries_*.csv",
     "analysis.json",
     "frequency.csv",
-    "*.png",
+    "tracking.png",
+    "disturbance.png",
+    "inputs.png",
+    "frequency.png",
+    "estimates.png",
     "*.tmp",  # half-written files an older version could leave
+    "*.tmp.png",
 )
 
 #: default bound on the memory of a run's records [GiB] (``--max-memory`` raises it)
