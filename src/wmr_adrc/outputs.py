@@ -240,13 +240,18 @@ class OutputDir:
         self._aside: Path | None = None
         self._check()
         self._recover()
+        self._fd: int | None = None
         try:
             self.stage = _mkdir_beside(target, "tmp")
-            if target.is_dir():  # the new directory keeps the permissions of the old one
-                os.chmod(self.stage, stat.S_IMODE(target.stat().st_mode))
-            self._fd: int | None = _lock(self.stage)
         except OSError as exc:
             self._unmake()
+            raise OutputError(f"{flag}: cannot write in {target.parent}: {exc.strerror or exc}") from None
+        try:
+            if target.is_dir():  # the new directory keeps the permissions of the old one
+                os.chmod(self.stage, stat.S_IMODE(target.stat().st_mode))
+            self._fd = _lock(self.stage)
+        except OSError as exc:
+            self.abort()
             raise OutputError(f"{flag}: cannot write in {target.parent}: {exc.strerror or exc}") from None
 
     # -- before the work -------------------------------------------------------------------

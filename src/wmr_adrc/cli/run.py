@@ -1,4 +1,8 @@
-"""``wmr-adrc run NAME|FILE``: simulate a scenario, write metrics, time series and figures."""
+"""``wmr-adrc run NAME|FILE``: simulate a scenario, write metrics, time series and figures.
+
+``--out`` is checked before the simulation, and its outputs (:data:`RUN_OUTPUTS`) are
+replaced whole or not at all (:mod:`wmr_adrc.outputs`; docs/outputs.md).
+"""
 
 from __future__ import annotations
 
