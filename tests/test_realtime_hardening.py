@@ -84,7 +84,7 @@ def test_far_samples_that_do_not_continue_each_other_are_all_refused():
 @pytest.mark.parametrize("every, flagged", [(1.0, False), (2.0, True), (0.4, True), (1.4, False), (0.6, False)])
 def test_calls_at_the_wrong_rate_are_flagged(every, flagged):
     s = paper(duration=3.0)
-    ctl = _ctl("raise", s)
+    ctl = _ctl("raise", s, off_rate_limit=100)  # flagged, not yet a wrong rate (the default limit is 10)
     cmds = [ctl.update(k * every * s.sample_time, P0) for k in range(50)]
     assert not cmds[0].off_rate  # no interval yet
     assert all(c.off_rate == flagged for c in cmds[1:])

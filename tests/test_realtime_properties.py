@@ -1,7 +1,8 @@
 """Property-based: random and adversarial measurement streams into the real-time API.
 
 Every returned command is finite and within every actuator limit; under "raise" the
-only exceptions are MeasurementError subclasses.
+only exceptions are MeasurementError subclasses, and under both policies a TimeBaseError
+for a first sample more than max_gap from reset's t0.
 """
 
 import functools
@@ -13,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from _scenarios import paper
-from wmr_adrc.errors import MeasurementError
+from wmr_adrc.errors import MeasurementError, TimeBaseError
 from wmr_adrc.realtime import RealtimeController
 
 R, B = 0.1, 0.15  # paper robot
@@ -75,13 +76,18 @@ def test_streams_give_finite_commands_within_limits(lim, controller, policy, str
     ctl.reset((0.0, 0.0, 0.785), v0)
     limd = dict(lim)
     t, prev_w = 0.0, 0.0
+    accepted = False  # a sample used since reset (after it, the time-base check is over)
     for dt, p in stream:
         t = t + dt
         try:
             cmd = ctl.update(t, p)
+        except TimeBaseError:
+            assert not accepted and abs(t) > 0.5  # max_gap
+            continue
         except MeasurementError:
             assert policy == "raise"
             continue
+        accepted = accepted or not cmd.degraded
         _check(cmd, prev_w, limd, s.sample_time)
         prev_w = cmd.w
 
@@ -156,9 +162,15 @@ def test_hold_timeouts_stop_ramps_gates_and_gaps_stay_within_limits(lim, control
     v0 = min(0.6, 0.9 * R * dict(lim).get("max_wheel_speed", 1e9), 0.9 * dict(lim).get("max_v", 1e9))
     ctl.reset((0.0, 0.0, 0.785), v0)
     t, prev_w = 0.0, 0.0
+    accepted = False
     for dt, p in stream:
         t = t + dt
-        cmd = ctl.update(t, p)
+        try:
+            cmd = ctl.update(t, p)
+        except TimeBaseError:
+            assert not accepted and abs(t) > max_gap
+            continue
+        accepted = accepted or not cmd.degraded
         _check(cmd, prev_w, dict(lim), s.sample_time)
         assert not (cmd.stopping and not cmd.degraded)
         prev_w = cmd.w

@@ -54,5 +54,23 @@ class TimestampJumpError(StaleTimestampError):
     """The timestamp is further ahead of the previous sample than ``max_gap`` (refused; the clock is not moved)."""
 
 
+class TimeBaseError(WmrAdrcError, ValueError):
+    """The first timestamp after ``reset`` is more than ``max_gap`` from reset's ``t0``.
+
+    The clock and the reference are on different time bases (epoch seconds against a
+    reference starting at 0, or nanoseconds against seconds): a mistake in the loop, not
+    a bad measurement, so it is raised under both bad-input policies (as
+    :class:`NotResetError` is).
+    """
+
+
+class SampleRateError(MeasurementError):
+    """The samples keep arriving at another interval than ``sample_time`` (a sustained wrong rate).
+
+    The ESO and the speed integrator are discretised for ``sample_time``; the message
+    gives the measured interval and the expected one.
+    """
+
+
 class NotResetError(WmrAdrcError, RuntimeError):
     """The real-time controller was asked for a command before ``reset(pose, v0)``."""

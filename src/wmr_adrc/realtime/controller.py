@@ -23,6 +23,21 @@ Clock policy (both bad-input policies; ``T`` = ``scenario.sample_time``)
       than ``rate_tolerance * T`` is used (the ESO steps by T) and flagged ``off_rate``:
       the observer and the speed integrator are discretised for T, so a loop calling
       every 2T runs a different observer than the one designed.
+    * a wrong rate: the sample that would be the ``off_rate_limit``-th (default 10)
+      consecutive off-rate one is refused, the state left as it was (this check runs in
+      Python on a copy of the buffer, only while the run is one short of the limit).
+      ``"raise"``: :class:`~wmr_adrc.errors.SampleRateError` naming ``sample_time``, the
+      measured interval and the expected one. ``"hold"``: the command ramps to a stop
+      as after a timed-out hold (flagged ``degraded``, ``off_rate``, ``stopping``) and
+      stays stopped, whatever is measured, until :meth:`RealtimeController.reset`;
+      :attr:`RealtimeController.rate_fault` holds the message. An in-rate accepted
+      sample ends a run; held samples neither extend nor end it.
+    * time base: ``reset(..., t0)`` is the clock time at which the reference starts;
+      the reference, the clock policy and the ESO all run on ``t - t0``. The first
+      sample after ``reset`` more than ``max_gap`` from t0 is refused under both
+      policies (:class:`~wmr_adrc.errors.TimeBaseError`, not a ``MeasurementError``):
+      the clock and the reference are on different time bases (the message suggests
+      epoch seconds without t0, or nanoseconds).
 
 Bad input (``on_bad_input``):
 
@@ -69,7 +84,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from wmr_adrc.controllers.laws import CP, OUT, OUT_SIZE, command_within_limits
-from wmr_adrc.errors import ConfigError, MeasurementShapeError, NonFiniteMeasurementError, NotResetError
+from wmr_adrc.errors import (
+    ConfigError,
+    MeasurementShapeError,
+    NonFiniteMeasurementError,
+    NotResetError,
+    SampleRateError,
+    TimeBaseError,
+)
 from wmr_adrc.realtime.buffer import (
     BUFFER_PARTS,
     H_N,
@@ -94,7 +116,15 @@ from wmr_adrc.realtime.buffer import (
     ST_TPREV,
 )
 from wmr_adrc.realtime.command import Command
-from wmr_adrc.realtime.inputs import NOT_RESET, as_pose, as_real, as_wheel_speeds, check_option, input_error
+from wmr_adrc.realtime.inputs import (
+    NOT_RESET,
+    as_pose,
+    as_real,
+    as_wheel_speeds,
+    check_option,
+    input_error,
+    time_hint,
+)
 from wmr_adrc.realtime.sample import (
     FLAG_GATED,
     FLAG_OFF_RATE,
@@ -123,6 +153,8 @@ HOLD_TIMEOUT = 0.2
 MAX_GAP = 0.5
 #: default relative tolerance on the interval between samples before it is flagged off_rate
 RATE_TOLERANCE = 0.5
+#: default length of a run of consecutive off-rate samples taken as a wrong rate (the sample completing it is refused)
+OFF_RATE_LIMIT = 10
 
 
 def _with_observer(settings, form, half_gain):
@@ -161,6 +193,12 @@ class RealtimeController:
     rate_tolerance : float, default 0.5
         An interval between accepted samples outside ``T (1 +- rate_tolerance)`` is
         flagged ``off_rate``.
+    off_rate_limit : int, default 10
+        A run of this many consecutive off-rate samples is a wrong rate (the loop does
+        not run at ``sample_time``): the sample that completes the run is refused,
+        :class:`~wmr_adrc.errors.SampleRateError` under ``"raise"``, and under
+        ``"hold"`` the command ramps to a stop and stays stopped until :meth:`reset`
+        (module docstring).
     gate : float, optional  [m]
         Innovation gate on the measured position (off when None).
     stop_wheel_accel : float, optional  [rad/s^2]
@@ -194,6 +232,7 @@ class RealtimeController:
         hold_timeout: float = HOLD_TIMEOUT,
         max_gap: float = MAX_GAP,
         rate_tolerance: float = RATE_TOLERANCE,
+        off_rate_limit: int = OFF_RATE_LIMIT,
         gate: float | None = None,
         stop_wheel_accel: float | None = None,
     ):
@@ -211,6 +250,8 @@ class RealtimeController:
         hold_timeout = check_option("hold_timeout", hold_timeout, allow_zero=True)
         max_gap = check_option("max_gap", max_gap)
         rate_tolerance = check_option("rate_tolerance", rate_tolerance)
+        if type(off_rate_limit) is not int or off_rate_limit < 1:
+            raise ConfigError(f"off_rate_limit: must be an integer >= 1, got {off_rate_limit!r}")
         gate = check_option("gate", gate, allow_none=True)
         stop_acc = check_option("stop_wheel_accel", stop_wheel_accel, allow_none=True)
         if max_gap < 2.0 * scenario.sample_time:
@@ -221,6 +262,15 @@ class RealtimeController:
         self.controller = controller
         self.on_bad_input = on_bad_input
         self.sample_time = scenario.sample_time
+        self.max_gap = max_gap
+        self.rate_tolerance = rate_tolerance
+        self.off_rate_limit = off_rate_limit
+        #: why the controller stopped for a wrong rate ("hold" policy; None: it did not), cleared by reset
+        self.rate_fault: str | None = None
+        self._t0 = 0.0  # reset's t0: the clock time at which the reference starts
+        self._first = True  # no sample accepted since reset: the time-base check applies
+        self._off_run = 0  # consecutive accepted off-rate samples
+        self._guard = True  # the Python-level checks (_guarded) are due on the next update
         cp = controller_params(scenario, controller)
         self.obs = observers(scenario)
         n = self.obs.order
@@ -257,8 +307,15 @@ class RealtimeController:
         self.degraded = False
 
     # ------------------------------------------------------------- lifecycle
-    def reset(self, pose: Sequence[float], v0: float, w0: float = 0.0) -> None:
+    def reset(self, pose: Sequence[float], v0: float, w0: float = 0.0, t0: float = 0.0) -> None:
         """Start at the measured ``pose = (x [m], y [m], theta [rad])``, moving at ``v0`` [m/s], ``w0`` [rad/s].
+
+        ``t0`` [s] is the clock time at which the reference starts: :meth:`update` at
+        ``t`` follows the reference at ``t - t0`` (a ROS or wall clock gives epoch
+        seconds: pass the first stamp as t0). ``t - t0`` is exact in float64 for t
+        within a factor 2 of t0, so the only cost of an epoch clock is the stamps' own
+        resolution (2.4e-7 s at 1.8e9 s). The first :meth:`update` more than
+        ``max_gap`` from t0 is refused (:class:`~wmr_adrc.errors.TimeBaseError`).
 
         Bumpless start: the ESO starts at the measured position, the velocity
         ``v0 (cos theta, sin theta)`` and zero disturbance; the speed integrator (13) at
@@ -276,6 +333,12 @@ class RealtimeController:
             raise MeasurementShapeError(f"reset: pose must be three real numbers (x, y, theta): {exc}") from None
         if not all(math.isfinite(a) and abs(a) < MEASUREMENT_LIMIT for a in (x, y, th, v0, w0)):
             raise NonFiniteMeasurementError("reset: pose, v0 and w0 must be finite and |value| < 1e6")
+        try:
+            t0 = as_real(t0)
+        except TypeError:
+            raise ConfigError(f"reset: t0 must be a real number [s], got {t0!r}") from None
+        if not math.isfinite(t0):
+            raise ConfigError(f"reset: t0 must be finite, got {t0!r}")
         check_start_speed(self.settings, v0, "reset: v0")
         a = self.settings.actuator
         if a.max_w is not None and abs(w0) > a.max_w:
@@ -298,6 +361,11 @@ class RealtimeController:
         st[ST_TGOOD] = -math.inf
         st[ST_READY] = 1.0
         self.degraded = False
+        self.rate_fault = None
+        self._t0 = t0
+        self._first = True
+        self._off_run = 0
+        self._guard = True
 
     def _init_state(self, x, y, th, v) -> None:
         """ESO at the measured pose and speed v (bumpless); clock, hold and gate state cleared."""
@@ -325,7 +393,24 @@ class RealtimeController:
         Raises a :class:`~wmr_adrc.errors.MeasurementError` subclass on bad input under
         the ``"raise"`` policy (state unchanged); returns the held command with
         ``degraded=True`` under ``"hold"``. Never returns a non-finite command. Raises
-        :class:`~wmr_adrc.errors.NotResetError` (both policies) before :meth:`reset`.
+        :class:`~wmr_adrc.errors.NotResetError` before :meth:`reset` and
+        :class:`~wmr_adrc.errors.TimeBaseError` for a first sample more than
+        ``max_gap`` from reset's ``t0`` (both policies); a run of ``off_rate_limit``
+        off-rate samples raises :class:`~wmr_adrc.errors.SampleRateError` (``"raise"``)
+        or ramps to a stop (``"hold"``).
+
+        Threads: not thread-safe; call ``update`` and ``reset`` from one thread, or
+        hold one lock of your own around every call. Without one, two threads calling
+        at once get this: the compiled sample (:func:`~wmr_adrc.realtime.sample.rt_update`)
+        holds the GIL, so two samples never mix inside it, and the one with the older
+        ``t`` is refused (``StaleTimestampError``, or held) as a timestamp that does not
+        advance; but the Python code around it (the off-rate run, the first-sample
+        check, the re-initialisation after a gap, ``reset``) is not atomic, so an
+        interleaving can miss a step of the off-rate run or re-initialise from the
+        other thread's pose. Every command is still finite and within the limits. A
+        lock inside ``update`` was not added because an uncontended
+        ``threading.Lock`` costs about 0.6 us here, a quarter of the call
+        (docs/realtime.md, "Mistakes this refuses").
         """
         try:
             mx, my, mth = as_pose(measured_pose)
@@ -333,10 +418,22 @@ class RealtimeController:
             wr, wl = (math.nan, math.nan) if wheel_speeds is None else as_wheel_speeds(wheel_speeds)
         except (TypeError, ValueError, OverflowError) as exc:
             return self._bad_format(t, exc)
-        r = rt_update(self._buf, self._table, tf, mx, my, mth, wr, wl)
+        if self._guard:  # the first sample after reset, an off-rate run at its limit, or a rate fault
+            return self._guarded(tf, mx, my, mth, wr, wl)
+        return self._step(tf, mx, my, mth, wr, wl)
+
+    def _step(self, tf, mx, my, mth, wr, wl) -> Command:
+        """One sample through the compiled :func:`rt_update` at ``tf - t0``, and the off-rate run."""
+        r = rt_update(self._buf, self._table, tf - self._t0, mx, my, mth, wr, wl)
         if r[0] != 0.0:
             return self._bad(r, tf, mx, my, mth, wr, wl)
         f = int(r[9])
+        if f & FLAG_OFF_RATE:
+            self._off_run += 1
+            if self._off_run >= self.off_rate_limit - 1:  # the next off-rate sample completes the run
+                self._guard = True
+        elif self._off_run:
+            self._off_run = 0
         return Command(
             tf,
             r[2],
@@ -354,20 +451,69 @@ class RealtimeController:
             r[10] != 0.0,
         )
 
+    def _guarded(self, tf, mx, my, mth, wr, wl) -> Command:
+        """:meth:`_step` with the Python-level checks: the time base, a wrong rate, a latched stop."""
+        st = self._view["st"]
+        if st[ST_READY] == 0.0:
+            raise NotResetError(NOT_RESET)
+        if self.rate_fault is not None:  # "hold" after a wrong rate: keep ramping to a stop until reset
+            return self._stop(tf)
+        tr = tf - self._t0
+        if self._first and math.isfinite(tr) and not abs(tr) <= self.max_gap:
+            raise TimeBaseError(
+                f"update(t={tf!r}): the first sample after reset is {tr:.6g} s from reset's t0 = {self._t0!r}, "
+                f"more than max_gap = {self.max_gap:g} s{time_hint(tf, self._t0, self._t0)}"
+            )
+        trial = self._off_run >= self.off_rate_limit - 1
+        if trial:  # this sample may complete a run of off-rate samples: be able to undo it
+            saved = self._buf.copy()
+            t_prev = float(st[ST_TPREV])
+        cmd = self._step(tf, mx, my, mth, wr, wl)
+        if trial and cmd.off_rate and not cmd.degraded:
+            self._buf[:] = saved  # refused: this sample never happened
+            self._off_run = self.off_rate_limit - 1
+            T = self.sample_time
+            msg = (
+                f"update(t={tf!r}): {self.off_rate_limit} consecutive samples off the sample time: the interval "
+                f"from the previous sample's t = {t_prev + self._t0!r} is {tr - t_prev:.6g} s, expected "
+                f"sample_time = {T:g} s (within rate_tolerance = {self.rate_tolerance:g} of it); the ESO and the "
+                f"speed integrator are discretised for sample_time: call update() every {T:g} s or set "
+                f"sample_time = {tr - t_prev:.6g}"
+            )
+            if self.on_bad_input == "raise":
+                raise SampleRateError(msg)
+            self.rate_fault = msg
+            return self._stop(tf)
+        self._first = self._first and st[ST_TPREV] == -math.inf
+        self._guard = self._first or self._off_run >= self.off_rate_limit - 1
+        return cmd
+
+    def _stop(self, tf) -> Command:
+        """Under a rate fault ("hold"): the stop ramp of a timed-out hold, whatever the measurement."""
+        st = self._view["st"]
+        st[ST_RUN] = max(st[ST_RUN], st[ST_HOLD_TIMEOUT] / self.sample_time + 1.0)  # the hold has timed out
+        nan = math.nan
+        r = rt_update(self._buf, self._table, tf - self._t0, nan, nan, nan, nan, nan)
+        self.degraded = True
+        f = int(r[9])
+        return Command(tf, r[2], r[3], r[4], r[5], r[6], r[7], False, True, True, f & FLAG_STOPPING != 0)
+
     def _bad(self, r, t, mx=math.nan, my=math.nan, mth=math.nan, wr=math.nan, wl=math.nan) -> Command:
         code = int(r[0])
         if code == RC_NOT_READY:
             raise NotResetError(NOT_RESET)
         if code == RC_REINIT:  # a real gap, a timed-out hold or a relocalisation: start again from this pose
             self._init_state(mx, my, mth, float(self._view["cs"][0]))
-            r = rt_update(self._buf, self._table, t, mx, my, mth, wr, wl)
+            r = rt_update(self._buf, self._table, t - self._t0, mx, my, mth, wr, wl)
             if r[0] != 0.0:
                 return self._bad(r, t)
+            self._off_run = 0
             return Command(
                 t, r[2], r[3], r[4], r[5], r[6], r[7], r[8] != 0.0, False, False, False, False, True, r[10] != 0.0
             )
         if r[1] == 0.0:
-            raise input_error(code, t)
+            t_prev = float(self._view["st"][ST_TPREV])
+            raise input_error(code, t, t_prev + self._t0, self._t0, self.max_gap)
         self.degraded = True
         f = int(r[9])
         return Command(t, r[2], r[3], r[4], r[5], r[6], r[7], False, True, False, f & FLAG_STOPPING != 0)
@@ -383,7 +529,9 @@ class RealtimeController:
             tf = as_real(t)
         except (TypeError, ValueError, OverflowError):
             tf = math.nan  # a hold that does not advance time
-        r = rt_update(self._buf, self._table, tf, math.nan, math.nan, math.nan, math.nan, math.nan)
+        if self.rate_fault is not None:
+            return self._stop(tf)
+        r = rt_update(self._buf, self._table, tf - self._t0, math.nan, math.nan, math.nan, math.nan, math.nan)
         return self._bad(r, tf)
 
     # ------------------------------------------------------------- read-outs
@@ -414,7 +562,7 @@ class RealtimeController:
         return int(self._view["st"][ST_GATED])
 
     def reference(self, t: float) -> np.ndarray:
-        """The reference row ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` :meth:`update` uses at t."""
+        """The reference row ``[x_d, y_d, x_d', y_d', x_d'', y_d'']`` :meth:`update` uses at clock time t (t - t0)."""
         out = np.zeros(6)
-        reference_at_py(self._table, self.sample_time, float(t), out)
+        reference_at_py(self._table, self.sample_time, float(t) - self._t0, out)
         return out

@@ -35,8 +35,6 @@ ERRORS = {
 }
 MESSAGES = {
     RC_MEASUREMENT: "measured pose is not finite or beyond |value| < 1e6",
-    RC_TIMESTAMP: "timestamp is not finite or does not advance",
-    RC_AHEAD: "timestamp is more than max_gap ahead of the previous sample (refused; the clock is not moved)",
     RC_COMMAND: "the measurement drives the command to a non-finite value",
 }
 NOT_RESET = "call reset(pose, v0) before update()"
@@ -102,6 +100,37 @@ def check_option(name: str, value: float | None, *, allow_none: bool = False, al
     return f
 
 
-def input_error(code: int, t: object) -> MeasurementError:
-    """The error a refused sample at ``t`` with result code ``code`` raises (``"raise"`` policy)."""
-    return ERRORS[code](f"update(t={t!r}): {MESSAGES[code]}")
+def time_hint(t: float, ref: float, t0: float) -> str:
+    """A guess at the time-base mistake behind a refused timestamp ``t`` against ``ref`` (a previous t or t0)."""
+    if math.isfinite(t) and math.isfinite(ref) and ref != 0.0 and t != 0.0:
+        ratio = abs(t / ref)
+        if 1e8 < ratio < 1e10 or 1e-10 < ratio < 1e-8:  # within a factor 10 of 1e9 (or 1e-9)
+            return f" (nanoseconds? t / {'t0' if ref == t0 else 'previous t'} = {t / ref:.3g})"
+    if t0 == 0.0 and math.isfinite(t) and t > 1e8:
+        return " (epoch seconds? pass t0 to reset())"
+    return ""
+
+
+def _previous(t_prev: float) -> str:
+    return f"{t_prev!r}" if t_prev > -math.inf else "none since reset"
+
+
+def input_error(code: int, t: float, t_prev: float, t0: float, max_gap: float) -> MeasurementError:
+    """The error a refused sample at ``t`` with result code ``code`` raises (``"raise"`` policy).
+
+    ``t_prev`` is the previous accepted sample's time on the caller's clock (-inf: none
+    since reset), ``t0`` reset's start time: timestamp messages give t, the previous t
+    and the bound.
+    """
+    if code == RC_TIMESTAMP:
+        what = "is not finite" if not math.isfinite(t) else "does not advance"
+        msg = f"timestamp {what}: t must be finite and > the previous sample's t = {_previous(t_prev)}"
+        msg += time_hint(t, t_prev, t0)
+    elif code == RC_AHEAD:
+        msg = (
+            f"timestamp is {t - t_prev:.6g} s after the previous sample's t = {t_prev!r}, more than "
+            f"max_gap = {max_gap:g} s (refused; the clock is not moved){time_hint(t, t_prev, t0)}"
+        )
+    else:
+        msg = MESSAGES[code]
+    return ERRORS[code](f"update(t={t!r}): {msg}")
