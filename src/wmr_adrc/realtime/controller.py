@@ -280,7 +280,7 @@ class RealtimeController:
         st[ST_MAX_GAP] = max_gap
         st[ST_RATE_TOL] = rate_tolerance
         st[ST_GATE] = gate
-        st[ST_STOP_ACC] = min(stop_acc, cp[CP.max_wacc])  # inf (an immediate stop) when neither is set
+        st[ST_STOP_ACC] = self._stop_acc = min(stop_acc, cp[CP.max_wacc])  # inf (immediate stop) with neither set
         arrays = {
             "cp": cp,
             "cs": np.zeros(1 + 2 * n),
@@ -360,6 +360,7 @@ class RealtimeController:
         st[ST_GATED] = 0.0
         st[ST_TGOOD] = -math.inf
         st[ST_READY] = 1.0
+        st[ST_STOP_ACC] = self._stop_acc  # the stop ramp of a rate fault may have scaled it
         self.degraded = False
         self.rate_fault = None
         self._t0 = t0
@@ -462,7 +463,7 @@ class RealtimeController:
         if self._first and math.isfinite(tr) and not abs(tr) <= self.max_gap:
             raise TimeBaseError(
                 f"update(t={tf!r}): the first sample after reset is {tr:.6g} s from reset's t0 = {self._t0!r}, "
-                f"more than max_gap = {self.max_gap:g} s{time_hint(tf, self._t0, self._t0)}"
+                f"more than max_gap = {self.max_gap:g} s{time_hint(tf, self._t0, 't0', self._t0)}"
             )
         trial = self._off_run >= self.off_rate_limit - 1
         if trial:  # this sample may complete a run of off-rate samples: be able to undo it
@@ -489,9 +490,17 @@ class RealtimeController:
         return cmd
 
     def _stop(self, tf) -> Command:
-        """Under a rate fault ("hold"): the stop ramp of a timed-out hold, whatever the measurement."""
+        """Under a rate fault ("hold"): the stop ramp of a timed-out hold, whatever the measurement.
+
+        The ramp steps each wheel by at most A T per call; calls closer than T apart
+        step by A times the interval instead, so the wheels' real acceleration stays
+        within A however fast the loop runs.
+        """
         st = self._view["st"]
-        st[ST_RUN] = max(st[ST_RUN], st[ST_HOLD_TIMEOUT] / self.sample_time + 1.0)  # the hold has timed out
+        T = self.sample_time
+        st[ST_RUN] = max(st[ST_RUN], st[ST_HOLD_TIMEOUT] / T + 1.0)  # the hold has timed out
+        dt = tf - self._t0 - st[ST_TPREV]
+        st[ST_STOP_ACC] = self._stop_acc * (min(1.0, dt / T) if dt > 0.0 else 1.0)
         nan = math.nan
         r = rt_update(self._buf, self._table, tf - self._t0, nan, nan, nan, nan, nan)
         self.degraded = True

@@ -100,12 +100,16 @@ def check_option(name: str, value: float | None, *, allow_none: bool = False, al
     return f
 
 
-def time_hint(t: float, ref: float, t0: float) -> str:
-    """A guess at the time-base mistake behind a refused timestamp ``t`` against ``ref`` (a previous t or t0)."""
+def time_hint(t: float, ref: float, name: str, t0: float) -> str:
+    """A guess at the time-base mistake behind a refused timestamp ``t`` against ``ref`` (called ``name``).
+
+    " (nanoseconds? ...)" when t / ref is within a factor 10 of 1e9 or 1e-9; " (epoch
+    seconds? pass t0 to reset())" when t > 1e8 with reset's ``t0 = 0``; else "".
+    """
     if math.isfinite(t) and math.isfinite(ref) and ref != 0.0 and t != 0.0:
         ratio = abs(t / ref)
-        if 1e8 < ratio < 1e10 or 1e-10 < ratio < 1e-8:  # within a factor 10 of 1e9 (or 1e-9)
-            return f" (nanoseconds? t / {'t0' if ref == t0 else 'previous t'} = {t / ref:.3g})"
+        if 1e8 < ratio < 1e10 or 1e-10 < ratio < 1e-8:
+            return f" (nanoseconds? t / {name} = {t / ref:.3g})"
     if t0 == 0.0 and math.isfinite(t) and t > 1e8:
         return " (epoch seconds? pass t0 to reset())"
     return ""
@@ -125,11 +129,11 @@ def input_error(code: int, t: float, t_prev: float, t0: float, max_gap: float) -
     if code == RC_TIMESTAMP:
         what = "is not finite" if not math.isfinite(t) else "does not advance"
         msg = f"timestamp {what}: t must be finite and > the previous sample's t = {_previous(t_prev)}"
-        msg += time_hint(t, t_prev, t0)
+        msg += time_hint(t, t_prev, "previous t", t0)
     elif code == RC_AHEAD:
         msg = (
             f"timestamp is {t - t_prev:.6g} s after the previous sample's t = {t_prev!r}, more than "
-            f"max_gap = {max_gap:g} s (refused; the clock is not moved){time_hint(t, t_prev, t0)}"
+            f"max_gap = {max_gap:g} s (refused; the clock is not moved){time_hint(t, t_prev, 'previous t', t0)}"
         )
     else:
         msg = MESSAGES[code]
