@@ -6,12 +6,16 @@ so the controller sees a realistic stream. pyadrc's ``StateSpace`` (one channel 
 second-order discrete ADRC, the reference tool) is timed in the same process, with
 the same timer, on a step response of a double integrator.
 
+The same calls are also timed inside a ``threading.Lock`` (alternated with the plain
+ones): the cost a lock inside ``update()`` would add.
+
 Run: ``python benchmarks/bench_realtime.py [n_calls] [--repeats N] [--json PATH]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import threading
 import time
 
 import numpy as np
@@ -56,11 +60,20 @@ def measure(args) -> dict:
     reset()
     for a in stream[:100]:  # compile and warm up
         ctl.update(*a)
-    times = []
-    for _ in range(3):
+    lock = threading.Lock()
+
+    def locked(t, pose):  # what a lock inside update() would cost (it is not taken: docs/realtime.md)
+        with lock:
+            return ctl.update(t, pose)
+
+    times, locked_times = [], []
+    for _ in range(3):  # alternated, so that the machine's load falls on both alike
         reset()
         times.append(median_ns(ctl.update, stream, repeat=1))
+        reset()
+        locked_times.append(median_ns(locked, stream, repeat=1))
     ours = min(times)
+    with_lock = min(locked_times)
     saturated = float(np.mean(rec["saturated"][:n]))
 
     import pyadrc
@@ -85,16 +98,26 @@ def measure(args) -> dict:
         f"one call median: {theirs / 1000:.2f} us"
     )
     print(f"ratio pyadrc / update(): {theirs / ours:.1f}x  (target: update() <= 5 us)")
+    print(f"update() inside a threading.Lock: {with_lock / 1000:.2f} us, {with_lock / ours:.2f}x update()")
     return {
         "update_us": ours / 1000,
         "pyadrc_us": theirs / 1000,
         "ratio_pyadrc": theirs / ours,
+        "locked_us": with_lock / 1000,
+        "lock_ratio": with_lock / ours,
         "saturated_pct": 100 * saturated,
         "calls": n,
     }
 
 
-UNITS = {"update_us": "us", "pyadrc_us": "us", "ratio_pyadrc": "x", "saturated_pct": "%"}
+UNITS = {
+    "update_us": "us",
+    "pyadrc_us": "us",
+    "ratio_pyadrc": "x",
+    "saturated_pct": "%",
+    "locked_us": "us",
+    "lock_ratio": "x",
+}
 
 
 def main(argv=None) -> None:

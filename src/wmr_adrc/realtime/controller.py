@@ -409,9 +409,8 @@ class RealtimeController:
         check, the re-initialisation after a gap, ``reset``) is not atomic, so an
         interleaving can miss a step of the off-rate run or re-initialise from the
         other thread's pose. Every command is still finite and within the limits. A
-        lock inside ``update`` was not added because an uncontended
-        ``threading.Lock`` costs about 0.6 us here, a quarter of the call
-        (docs/realtime.md, "Mistakes this refuses").
+        lock inside ``update`` was not added: an uncontended ``threading.Lock``
+        around the call makes it 1.14-1.16x slower (``benchmarks/bench_realtime.py``).
         """
         try:
             mx, my, mth = as_pose(measured_pose)
