@@ -40,8 +40,8 @@ DOCS = ROOT / "docs"
 README = ROOT / "README.md"
 #: the user guides, one per task (docs/development/ holds the history and is not a guide)
 GUIDES = ["simulate.md", "planner.md", "realtime.md", "physics.md", "batch.md", "analysis.md"]
-#: every page of docs/ whose blocks run (the guides and the benchmark page)
-PAGES = [*GUIDES, "benchmarks.md"]
+#: every page of docs/ whose blocks run (the guides, the benchmark page, the install and output pages)
+PAGES = [*GUIDES, "benchmarks.md", "install.md", "outputs.md"]
 #: optional packages a guide's examples need (skipped, not failed, where an extra is missing)
 NEEDS = {"planner.md": ["casadi"], "physics.md": ["mujoco"], "batch.md": ["pyarrow"], "analysis.md": ["control"]}
 LANGS = {"python", "pycon", "sh", "toml", "text"}
@@ -216,8 +216,8 @@ def test_the_harness_finds_what_it_must(tmp_path):
     ids=lambda p: str(p.relative_to(ROOT)),
 )
 def test_local_links_resolve(path):
-    """Every relative link of the README and the docs names a file that exists (install.md is written elsewhere)."""
+    """Every relative link of the README and the docs names a file that exists."""
     for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text()):
-        if "://" in target or target.endswith("install.md"):
+        if "://" in target:
             continue
         assert (path.parent / target).exists(), f"{path.relative_to(ROOT)}: a link to {target}, which does not exist"
