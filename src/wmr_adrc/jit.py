@@ -10,6 +10,13 @@ stamp, the directory's cached kernels are dropped before anything loads them.
 
 Nothing global changes: no environment variable, no numba setting.
 
+One compile per argument signature, never per constant value: numba types a constant
+passed from one compiled function to another (``observer_update(..., 0, cs, 1, ...)``) as
+a literal, and compiles the callee once for every distinct literal it meets (ten copies
+of the two observer functions, 0.2-0.5 s each, in a cold start, issue 21). :func:`njit`
+makes each of its dispatchers compile for the arguments' plain types instead; LLVM
+still inlines the callee and folds the constant, so the machine code is the same.
+
 The packed arrays the kernels take are declared here too, once each, as named layouts
 (:func:`layout`): a list of field names whose indices numba reads as compile-time
 constants, so ``rec[k, REC.omega_r]`` compiles to the literal index (checked: the LLVM
@@ -21,6 +28,7 @@ dtype (1.0 us against 0.7 us a call, issue 9).
 from __future__ import annotations
 
 import hashlib
+import inspect
 import os
 import sys
 import tempfile
@@ -30,6 +38,7 @@ from typing import Any, TypeAlias
 
 import numba
 import numpy as np
+from numba.core import types
 
 #: A compiled kernel's argument that may be a float or an array (numba ignores the hint).
 Real: TypeAlias = float | np.ndarray
@@ -96,14 +105,41 @@ def _guard(dispatcher) -> None:
         drop_stale(path, source_hash(root))
 
 
+def _one_compile_per_signature(dispatcher, literal_args: tuple[str, ...] = ()) -> None:
+    """Make calls from compiled code compile ``dispatcher`` for plain types, not per literal value.
+
+    A compiled caller resolves a call through ``dispatcher.get_call_template(args, kws)``,
+    which compiles the callee for exactly those argument types (``Literal[int](0)`` is one
+    type, ``Literal[int](1)`` another); this instance's method passes them through
+    ``types.unliteral`` first, except the parameters named in ``literal_args`` (a
+    constant there is worth a copy of its own: a loop bound the compiler then unrolls).
+    Calls from Python already use plain types. Inlined functions (``inline="always"``)
+    are not compiled on their own and keep their literals.
+    """
+    names = list(inspect.signature(dispatcher.py_func).parameters)
+    keep = [i for i, p in enumerate(names) if p in literal_args]
+    resolve = dispatcher.get_call_template
+
+    def get_call_template(args, kws):
+        plain = tuple(a if i in keep else types.unliteral(a) for i, a in enumerate(args))
+        return resolve(plain, {k: v if k in literal_args else types.unliteral(v) for k, v in kws.items()})
+
+    dispatcher.get_call_template = get_call_template
+
+
 def njit(*args: Any, **kwargs: Any) -> Any:
-    """``numba.njit`` with ``cache=True`` by default, guarded against stale inlined kernels."""
+    """``numba.njit`` with ``cache=True`` by default, guarded against stale inlined kernels,
+    compiled once per plain argument signature (see :func:`_one_compile_per_signature`;
+    ``literal_args=("n",)`` keeps parameter n's constants, one compile per value)."""
     kwargs.setdefault("cache", True)
+    literal_args = tuple(kwargs.pop("literal_args", ()))
 
     def decorate(fn):
         disp = numba.njit(**kwargs)(fn)
         if kwargs["cache"]:
             _guard(disp)
+        if kwargs.get("inline", "never") == "never":
+            _one_compile_per_signature(disp, literal_args)
         return disp
 
     if len(args) == 1 and callable(args[0]) and not kwargs.keys() - {"cache"}:

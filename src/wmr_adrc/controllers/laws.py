@@ -17,7 +17,7 @@ import numpy as np
 
 from wmr_adrc.flatness.transform import apply_decoupling_cs, decouple_cs
 from wmr_adrc.jit import layout, njit
-from wmr_adrc.observers.eso import observer_estimate_n, observer_update_n
+from wmr_adrc.observers.eso import observer_estimate_any, observer_update_any
 from wmr_adrc.robot.kinematics import body_to_wheels, wheels_to_body
 from wmr_adrc.robot.trig import cos_sin
 
@@ -116,11 +116,18 @@ def fbadrc_virtual(e_hat: float, e_dot_hat: float, acc_d: float, lam1: float, la
 
 
 @njit(cache=True, inline="always")
-def _dot(a, ax, b, n):
+def _dot_n(a, ax, b, n):
     acc = 0.0
     for i in range(n):
         acc += a[ax, i] * b[i]
     return acc
+
+
+@njit(cache=True, inline="always")
+def _dot(a, ax, b, n):
+    if n == 3:  # the paper's ESO: a constant trip count, unrolled
+        return _dot_n(a, ax, b, 3)
+    return _dot_n(a, ax, b, n)
 
 
 # not inlined: it runs only on the limited path (numba's inlining cost, see actuator_stage)
@@ -396,12 +403,14 @@ def controller_step_cs(
     integrator and the ESO see the limited command (anti-windup), unless
     ``cp[CP.eso_req]`` asks to feed the ESO the requested one (comparison only).
     """
-    if obs[0].shape[1] == 3:  # the paper's ESO: a literal order, so its loops unroll
-        _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, 3)
-    else:  # other orders: the same body compiled once and called (a second inlined copy doubled compile time)
-        _controller_sample_any(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, obs[0].shape[1])
+    _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, obs[0].shape[1])
 
 
+# One body for every observer order, inlined once into each kernel: the observer calls
+# take the paper's n = 3 on an unrolled copy of their own (wmr_adrc.observers.eso). A
+# second copy specialised to a literal n = 3 compiled the whole sample twice (issue 21).
+# (Compiled on its own and called instead, it doubled the paper kernel's time per sample:
+# LLVM does not inline it, and the call passes every array field by field.)
 @njit(cache=True, inline="always")
 def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, n):
     """The body of :func:`controller_step_cs` for an observer of n states."""
@@ -421,9 +430,9 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     # FBTC and FSMC it is a passive monitor of the lumped disturbance. Running it
     # unconditionally also keeps this compiled hot path free of array-handling branches.
     z0 = len(CS)
-    observer_estimate_n(obs_P, obs_q, 0, cs, z0, mx, zh, n)
+    observer_estimate_any(obs_P, obs_q, 0, cs, z0, mx, zh, n)
     px, vx, tx = zh[0], zh[1], _dot(obs_tau, 0, zh, n)
-    observer_estimate_n(obs_P, obs_q, 1, cs, z0 + n, my, zh, n)
+    observer_estimate_any(obs_P, obs_q, 1, cs, z0 + n, my, zh, n)
     py, vy, ty = zh[0], zh[1], _dot(obs_tau, 1, zh, n)
     if hold:  # slipping: keep the disturbance estimate of the last sample
         tx = out[OUT.tau_hat_x]
@@ -462,14 +471,14 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
             o = z0 + ax * n
             for i in range(2, n):
                 zh[i] = cs[o + i]
-            observer_update_n(
+            observer_update_any(
                 obs_Phi, obs_gnu, obs_gy, ax, cs, o, a1 if ax == 0 else a2, mx if ax == 0 else my, work, n
             )
             for i in range(2, n):
                 cs[o + i] = zh[i]
     else:
-        observer_update_n(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work, n)
-        observer_update_n(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work, n)
+        observer_update_any(obs_Phi, obs_gnu, obs_gy, 0, cs, z0, a1, mx, work, n)
+        observer_update_any(obs_Phi, obs_gnu, obs_gy, 1, cs, z0 + n, a2, my, work, n)
     out[OUT.zx_pos] = px
     out[OUT.zx_vel] = vx
     out[OUT.tau_hat_x] = tx
@@ -493,9 +502,3 @@ def _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work,
     out[OUT.mc] = c
     out[OUT.ms] = s
     out[OUT.have_pose] = 1.0
-
-
-@njit(cache=True)
-def _controller_sample_any(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, n):
-    """:func:`_controller_sample` compiled as a function of its own, for observer orders other than 3."""
-    _controller_sample(cp, cs, mx, my, c, s, ref, v_prev, w_prev, obs, zh, work, out, wr, wl, n)

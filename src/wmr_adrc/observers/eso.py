@@ -288,7 +288,8 @@ def initial_state(obs: HasOrder, position: float, velocity: float) -> np.ndarray
 # ----------------------------------------------------------------- compiled recursion
 # Compiled functions that the kernels call (LLVM inlines them, so a literal n still unrolls:
 # the paper kernel's time per sample is the same as with numba's IR inlining, which added
-# ~2 s to each kernel's first compile).
+# ~2 s to each kernel's first compile). One compile per observer order n (wmr_adrc.jit:
+# ax and off are plain ints, n keeps its literal), not one per constant the callers pass.
 @njit(cache=True)
 def observer_estimate(
     P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray
@@ -301,7 +302,7 @@ def observer_estimate(
     observer_estimate_n(P, q, ax, z, off, y, out, out.shape[0])
 
 
-@njit(cache=True)
+@njit(cache=True, literal_args=("n",))
 def observer_estimate_n(
     P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray, n: int
 ) -> None:
@@ -329,7 +330,7 @@ def observer_update(
     observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, work.shape[0])
 
 
-@njit(cache=True)
+@njit(cache=True, literal_args=("n",))
 def observer_update_n(
     Phi: np.ndarray,
     g_nu: np.ndarray,
@@ -350,3 +351,21 @@ def observer_update_n(
         work[i] = acc
     for i in range(n):
         z[off + i] = work[i]
+
+
+@njit(cache=True, inline="always")
+def observer_estimate_any(P, q, ax, z, off, y, out, n):
+    """:func:`observer_estimate_n` for the order n known at run time: the paper's n = 3 on its unrolled copy."""
+    if n == 3:
+        observer_estimate_n(P, q, ax, z, off, y, out, 3)
+    else:
+        observer_estimate_n(P, q, ax, z, off, y, out, n)
+
+
+@njit(cache=True, inline="always")
+def observer_update_any(Phi, g_nu, g_y, ax, z, off, nu, y, work, n):
+    """:func:`observer_update_n` for the order n known at run time (n = 3 unrolled)."""
+    if n == 3:
+        observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, 3)
+    else:
+        observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, n)
