@@ -16,7 +16,7 @@ from wmr_adrc.jit import Real, njit
 from wmr_adrc.robot.signals import signal_value
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def plant_rhs(
     c: Real, s: Real, v: Real, u1: Real, u2: Real, mu_t: Real, mu_s: Real, mu_w: Real, dx: Real, dy: Real
 ) -> tuple[Real, Real, Real, Real]:
@@ -75,7 +75,7 @@ ROTATE_SERIES_MAX = 0.25
 ROTATE_SHORT_MAX = 0.015625
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def rotate(th: float, c0: float, s0: float, delta: float) -> tuple[float, float]:
     """``(cos(th + delta), sin(th + delta))`` from ``c0, s0`` = cos, sin of th.
 
