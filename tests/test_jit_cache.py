@@ -83,3 +83,89 @@ def test_an_edited_inlined_function_is_recompiled(tmp_path):
         _package(root, 2.0)  # edit the inlined function only
         assert _run(root, env) == ["6.0", "0"]  # recompiled
         assert _run(root, env) == ["6.0", "1"]  # and cached again
+
+
+def test_constants_from_compiled_callers_share_one_compile():
+    """A callee called with different constants compiles once, for plain int64 (issue 21)."""
+    import numba
+    from numba.core import types
+
+    from wmr_adrc.jit import njit
+
+    def scale(x, k):
+        return x * k
+
+    ours = njit(cache=False)(scale)
+    plain = numba.njit(scale)  # numba's own dispatcher: one compile per literal
+
+    @njit(cache=False)
+    def caller(x):
+        return ours(x, 2) + ours(x, 3)
+
+    @numba.njit
+    def plain_caller(x):
+        return plain(x, 2) + plain(x, 3)
+
+    assert caller(1.5) == 7.5 and plain_caller(1.5) == 7.5
+    assert ours.signatures == [(types.float64, types.int64)]
+    assert len(plain.signatures) == 2  # the behaviour the wrapper removes: Literal[int](2), Literal[int](3)
+
+
+def test_literal_args_keep_one_compile_per_value():
+    from numba.core import types
+
+    from wmr_adrc.jit import njit
+
+    @njit(cache=False, literal_args=("n",))
+    def total(a, off, n):
+        acc = 0.0
+        for i in range(n):
+            acc += a[off + i]
+        return acc
+
+    @njit(cache=False)
+    def caller(a):
+        return total(a, 0, 3) + total(a, 1, 3) + total(a, 0, 2)
+
+    import numpy as np
+
+    assert caller(np.arange(5.0)) == 3.0 + 6.0 + 1.0
+    ns = sorted(str(sig[2]) for sig in total.signatures)
+    assert ns == ["Literal[int](2)", "Literal[int](3)"]  # n kept, off (0 or 1) plain
+    assert {sig[1] for sig in total.signatures} == {types.int64}
+
+
+def test_the_observer_compiles_once_per_order():
+    """Called as the controller sample calls it (axes 0 and 1, two offsets, n at run time):
+    the observer functions' copies are n = 3 (unrolled) and plain n only, whatever ax and off."""
+    import numpy as np
+
+    from wmr_adrc.jit import njit
+    from wmr_adrc.observers.eso import (
+        observer_estimate_any,
+        observer_estimate_n,
+        observer_update_any,
+        observer_update_n,
+    )
+
+    @njit(cache=False)
+    def sample(P, q, z, out):
+        n = out.shape[0]
+        observer_estimate_any(P, q, 0, z, 1, 0.5, out, n)
+        observer_estimate_any(P, q, 1, z, 1 + n, 0.25, out, n)
+        observer_update_any(P, q, q, 0, z, 1, 1.0, 0.5, out, n)
+        observer_update_any(P, q, q, 1, z, 1 + n, 1.0, 0.25, out, n)
+        return z[1 + n]
+
+    for n in (3, 4):
+        P = np.ones((2, n, n))
+        q = np.ones((2, n))
+        z = np.zeros(1 + 2 * n)
+        out = np.zeros(n)
+        y = sample(P, q, z, out)
+        # estimate y: out = 0.25 (q y, z = 0); update: z = P z + q nu + q y = 1.25 per row
+        assert y == 1.25, (n, y)
+    for fn in (observer_estimate_n, observer_update_n):
+        ns = sorted(str(sig[-1]) for sig in fn.signatures)
+        assert ns == ["Literal[int](3)", "int64"], (fn.__name__, fn.signatures)
+        assert {str(sig[2 if fn is observer_estimate_n else 3]) for sig in fn.signatures} == {"int64"}
