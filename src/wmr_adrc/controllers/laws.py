@@ -89,13 +89,13 @@ def tracking_gains(controller_bandwidth: float, damping: float) -> tuple[float, 
     return controller_bandwidth * controller_bandwidth, 2.0 * damping * controller_bandwidth  # (22)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def fbtc_virtual(e: float, e_dot: float, acc_d: float, lam1: float, lam2: float) -> float:
     """(18)-(19)/(23): ``nu = alpha_d'' + lambda_2 e' + lambda_1 e``."""
     return acc_d + lam2 * e_dot + lam1 * e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def fsmc_virtual(e: float, e_dot: float, acc_d: float, beta: float, k: float, boundary: float) -> float:
     """(59): ``nu = alpha_d'' + beta e' + k sign(sigma)``, sigma = e' + beta e (57)-(58).
 
@@ -109,7 +109,7 @@ def fsmc_virtual(e: float, e_dot: float, acc_d: float, beta: float, k: float, bo
     return acc_d + beta * e_dot + k * sw
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def fbadrc_virtual(e_hat: float, e_dot_hat: float, acc_d: float, lam1: float, lam2: float, tau_hat: float) -> float:
     """(45)-(46): ``nu = alpha_d'' + lambda_2 (alpha_d' - z_2) + lambda_1 (alpha_d - z_1) - z_3``."""
     return acc_d + lam2 * e_dot_hat + lam1 * e_hat - tau_hat

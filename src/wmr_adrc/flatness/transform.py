@@ -114,7 +114,7 @@ def decouple(theta: float, v: float, nu1: float, nu2: float, v_min: float, mode:
     return decouple_cs(np.cos(theta), np.sin(theta), v, nu1, nu2, v_min, mode)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def apply_decoupling_cs(c: Real, s: Real, v: Real, u1: Real, u2: Real) -> tuple[Real, Real]:
     """:func:`apply_decoupling` with ``c = cos(theta)``, ``s = sin(theta)`` given."""
     return c * u1 - v * s * u2, s * u1 + v * c * u2

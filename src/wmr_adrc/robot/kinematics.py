@@ -17,7 +17,7 @@ from wmr_adrc.jit import Real, njit
 from wmr_adrc.robot.plant import plant_rhs
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def body_to_wheels(v: Real, w: Real, r: Real, b: Real) -> tuple[Real, Real]:
     """Wheel speeds ``(w_r, w_l)`` [rad/s] from body velocities, inverse of (2)-(3)."""
     return (v + b * w) / r, (v - b * w) / r

@@ -25,7 +25,7 @@ SIG = layout("SIG", "offset slope count")
 SIN = layout("SIN", "amplitude frequency phase")
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def sinusoid(sig: np.ndarray, k: int) -> tuple[float, float, float]:
     """``(amplitude, frequency, phase)`` of sinusoid k of a packed signal."""
     j = len(SIG) + len(SIN) * k

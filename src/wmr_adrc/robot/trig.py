@@ -59,7 +59,9 @@ COS_SIN_MAX = 1.0e5
 _TINY = 7.450580596923828e-09
 
 
-@njit(cache=True, inline="always")
+# The two polynomials are compiled once and called (LLVM inlines them, the same machine
+# code); numba's IR inlining re-typed them at every cos_sin site of every kernel (issue 21).
+@njit(cache=True, error_model="numpy")
 def _kernel_sin(x: float, y: float) -> float:
     """fdlibm ``__kernel_sin(x, y, 1)``: sin(x + y), |x| <= pi/4, y the tail of x."""
     z = x * x
@@ -69,7 +71,7 @@ def _kernel_sin(x: float, y: float) -> float:
     return x - ((z * (0.5 * y - v * r) - y) - v * _S1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _kernel_cos(x: float, y: float) -> float:
     """fdlibm (FreeBSD) ``__kernel_cos(x, y)``: cos(x + y), |x| <= pi/4, y the tail of x."""
     z = x * x
