@@ -104,6 +104,7 @@ def _spread(xs: list[float], fmt: str) -> str:
 def measure(args) -> dict:
     """One run: median warm and cold process times (and each baseline's, with --against)."""
     bases = args.against or []
+    load_before = os.getloadavg()[0]
     allt = timings([sys.executable, *bases], args.warm, args.cold, args.cli)
     ours = allt[0]
     res = {
@@ -112,7 +113,7 @@ def measure(args) -> dict:
         "cold_cpu_s": statistics.median(ours["cold_cpu"]),
     }
     what = "wmr-adrc run paper-hermite --controllers fbadrc" if args.cli else "paper-hermite, 3 controllers"
-    print(f"{what}; load average before {os.getloadavg()[0]:.2f}")
+    print(f"{what}; load average before {load_before:.2f}")
     print(f"fresh process, kernels cached : {_spread(ours['warm'], '.3f')}")
     print(f"fresh process, empty cache    : {_spread(ours['cold'], '.2f')}; CPU {_spread(ours['cold_cpu'], '.2f')}")
     for i, (py, b) in enumerate(zip(bases, allt[1:])):
