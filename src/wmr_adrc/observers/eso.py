@@ -354,7 +354,9 @@ def observer_update_n(
 
 
 @njit(cache=True, inline="always")
-def observer_estimate_any(P, q, ax, z, off, y, out, n):
+def observer_estimate_any(
+    P: np.ndarray, q: np.ndarray, ax: int, z: np.ndarray, off: int, y: float, out: np.ndarray, n: int
+) -> None:
     """:func:`observer_estimate_n` for the order n known at run time: the paper's n = 3 on its unrolled copy."""
     if n == 3:
         observer_estimate_n(P, q, ax, z, off, y, out, 3)
@@ -363,7 +365,18 @@ def observer_estimate_any(P, q, ax, z, off, y, out, n):
 
 
 @njit(cache=True, inline="always")
-def observer_update_any(Phi, g_nu, g_y, ax, z, off, nu, y, work, n):
+def observer_update_any(
+    Phi: np.ndarray,
+    g_nu: np.ndarray,
+    g_y: np.ndarray,
+    ax: int,
+    z: np.ndarray,
+    off: int,
+    nu: float,
+    y: float,
+    work: np.ndarray,
+    n: int,
+) -> None:
     """:func:`observer_update_n` for the order n known at run time (n = 3 unrolled)."""
     if n == 3:
         observer_update_n(Phi, g_nu, g_y, ax, z, off, nu, y, work, 3)
