@@ -221,3 +221,10 @@ def test_local_links_resolve(path):
         if "://" in target:
             continue
         assert (path.parent / target).exists(), f"{path.relative_to(ROOT)}: a link to {target}, which does not exist"
+
+
+def test_no_machine_path_in_any_page():
+    """No page of the docs (development logs included), the README or the CHANGELOG names a machine's path."""
+    pages = [README, ROOT / "CHANGELOG.md", *sorted(DOCS.rglob("*.md"))]
+    found = [f"{p.relative_to(ROOT)}: {m[0]!r}" for p in pages for m in [MACHINE_PATH.search(p.read_text())] if m]
+    assert not found, "; ".join(found)
