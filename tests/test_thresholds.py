@@ -1,7 +1,8 @@
 """Every documented threshold of the real-time controller, tested on both sides of it, near it (issue 21 §5).
 
 The clock policy's ``max_gap`` (a far sample is refused; the next one confirms a real gap
-if it continues from it by at most ``max_gap``), the innovation ``gate`` [m] (a Euclidean
+if it continues from it by at most ``max_gap``) and ``rate_tolerance`` (an interval outside
+``T (1 +- rate_tolerance)`` is flagged ``off_rate``), the innovation ``gate`` [m] (a Euclidean
 distance from the ESO's one-step prediction), the slip detection's
 ``actuator.slip_threshold`` [m/s] and the measurement limit (``|x|, |y|, |theta| < 1e6``).
 Each is probed at a few per cent (and at a hair) inside and outside: a threshold moved by
@@ -68,6 +69,20 @@ def test_a_far_sample_is_a_real_gap_only_if_the_next_continues_from_it_within_ma
             ctl.update(t2, P0)
         # t2 is remembered now: a sample continuing from it (by half the gap) confirms it
         assert ctl.update(t2 + 0.5 * max_gap, P0).reinitialised
+
+
+# ------------------------------------------------------------------ clock policy: rate_tolerance
+@pytest.mark.parametrize("rate_tolerance", [0.5, 0.2])  # the default, and a tighter one
+@pytest.mark.parametrize("f", [0.9, 0.98, 1.02, 1.1])
+@pytest.mark.parametrize("side", [1.0, -1.0])  # late and early
+def test_an_interval_just_outside_t_times_one_plus_minus_rate_tolerance_is_flagged(rate_tolerance, f, side):
+    """``|dt - T| > rate_tolerance T``: the sample is used and flagged ``off_rate``; just inside, not."""
+    T = paper().sample_time
+    ctl = _ctl(rate_tolerance=rate_tolerance)
+    ctl.update(0.0, P0)
+    cmd = ctl.update(T * (1.0 + side * f * rate_tolerance), P0)
+    assert cmd.off_rate == (f > 1.0) and not cmd.degraded
+    assert ctl.off_rate_samples == (1 if f > 1.0 else 0)
 
 
 # ------------------------------------------------------------------ innovation gate
