@@ -86,6 +86,20 @@ def test_rotate_is_angle_addition(delta):
     np.testing.assert_allclose(got, (math.cos(th + delta), math.sin(th + delta)), rtol=0, atol=4e-16)
 
 
+@pytest.mark.parametrize("frac", [0.999, 1.0, -0.999, -1.0])
+@pytest.mark.parametrize("edge", ["ROTATE_SHORT_MAX", "ROTATE_SERIES_MAX"])
+def test_rotate_series_to_a_few_ulp_at_the_edges_of_its_ranges(edge, frac):
+    """At th = 0 the result is the series itself: sin(delta) is small, so a relative check
+    sees a dropped last term (delta^7 / 5040 at 2^-6: 3e-15 relative) that the absolute
+    4e-16 above does not."""
+    from wmr_adrc.robot import plant
+
+    delta = frac * getattr(plant, edge)
+    c, s = rotate(0.0, 1.0, 0.0, delta)
+    assert s == pytest.approx(math.sin(delta), rel=1e-15, abs=0.0)
+    assert c == pytest.approx(math.cos(delta), rel=4e-16, abs=0.0)
+
+
 def _rk4_numpy(s, h, u1, u2, slip, d0, dm, d1):
     f = lambda s, d: np.array(_plant(s[2], s[3], u1, u2, *slip, *d))  # noqa: E731
     k1 = f(s, d0)
