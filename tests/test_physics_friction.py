@@ -84,3 +84,31 @@ def test_slip_onset_of_a_straight_acceleration_is_at_the_friction_limit(f):
         assert got == pytest.approx(f * limit, rel=0.015)  # rolling
     else:
         assert got == pytest.approx(limit, rel=0.015)  # slipping at the limit, 10 % short of the demand
+
+
+def test_a_floor_accelerating_faster_than_friction_allows_drags_the_robot_at_the_limit():
+    """Wheels held, the floor accelerating at 0.5 m/s^2 from rest, friction 0.02 (mu g = 0.2 m/s^2):
+    the floor slides under the robot, which the friction drags along at a_max (the formula
+    above without wheel spin-up). Measured -0.16 % from it. A floor whose acceleration did
+    not reach the model (the tilted gravity of the floor frame) would carry the robot along."""
+    mu, A = 0.02, 0.5
+    delta = np.column_stack([A * TIME, np.zeros(TIME.size)])
+    S = drive_wheels(RobotParams(), Physics(friction=mu), np.zeros((TIME.size, 2)), T, disturbance=delta)
+    np.testing.assert_allclose(S["floor_x"], 0.5 * A * TIME**2, rtol=0, atol=1e-9)
+    late = TIME > 0.3
+    accel = 2.0 * np.polyfit(TIME[late], S["x"][late], 2)[0]  # world frame
+    assert accel == pytest.approx(_traction_limit(mu, 0.0, RobotParams(), Physics(friction=mu)), rel=0.015)
+
+
+def test_recorded_true_disturbance_of_a_rolling_robot_is_small():
+    """Friction 1, calm, on the circle: the wheels roll, so the measured flat acceleration is
+    the nu applied and the recorded tau (its difference) is small against nu (0.009 and
+    0.004 m/s^2 rms measured against 0.06 / 0.16 m/s^2 of nu)."""
+    from _physics_scenarios import circle
+    from wmr_adrc.physics import simulate_physics
+
+    se = simulate_physics(circle(duration=2.0), "fbadrc", Physics()).series
+    k = slice(100, -1)
+    rms = {c: float(np.sqrt(np.mean(se[c][k] ** 2))) for c in ("tau_x", "tau_y", "nu1", "nu2")}
+    assert rms["nu1"] > 0.05 and rms["nu2"] > 0.1, rms
+    assert rms["tau_x"] < 0.02 and rms["tau_y"] < 0.02, rms
