@@ -127,6 +127,7 @@ def _message(err: Any, cls) -> str:
         return "missing"
     if kind in ("unexpected_keyword_argument", "extra_forbidden"):
         allowed = sorted(f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")) if cls else []
+        allowed += sorted(a.name for a in getattr(cls, "__aliases__", ()) if not a.refuse)
         return f"unknown key (allowed: {', '.join(allowed)})"
     return err["msg"] + got
 
@@ -162,6 +163,70 @@ def _toml_name(cls, field_name: str) -> str:
 _T = typing.TypeVar("_T")
 
 
+@dataclasses.dataclass(frozen=True)
+class Alias:
+    """Another name for a settings key (``wheel_separation`` for ``half_track``).
+
+    Given as a keyword (or a TOML key), ``name`` sets the field ``field`` to
+    ``convert(value)`` (value a number, > 0 when ``positive``); ``formula`` says how, for
+    the messages (``"wheel_separation / 2"``). Both names given is a ConfigError naming both.
+    ``refuse``: the alias has no native equivalent; giving it raises a ConfigError with
+    that text instead of approximating it.
+    """
+
+    name: str
+    field: str
+    formula: str = ""
+    convert: typing.Callable[[float], float] | None = None
+    positive: bool = True
+    refuse: str = ""
+
+
+def _key(section: str, name: str) -> str:
+    return f"{section}.{name}" if section else name
+
+
+def resolve_aliases(cls: Any, section: str, args: tuple, kwargs: dict) -> tuple[dict, list[tuple[Alias, float, float]]]:
+    """``kwargs`` with the aliases of ``cls.__aliases__`` replaced by their native keys.
+
+    Returns the new keywords and the aliases used, with the value given and the native
+    value it set (for the messages of later checks). ConfigError for a refused alias, a bad value, or both names given.
+    """
+    aliases: tuple[Alias, ...] = getattr(cls, "__aliases__", ())
+    if not aliases or not kwargs:
+        return kwargs, []
+    used = []
+    positional = {f.name for f in [f for f in dataclasses.fields(cls) if f.init][: len(args)]} if args else set()
+    for a in aliases:
+        if a.name not in kwargs:
+            continue
+        if a.refuse:
+            raise ConfigError(f"{_key(section, a.name)}: {a.refuse}")
+        if a.field in kwargs or a.field in positional:
+            raise ConfigError(
+                f"{_key(section, a.field)}, {_key(section, a.name)}: give one of the two, not both "
+                f"({a.field} = {a.formula})"
+            )
+        kwargs = dict(kwargs)
+        value = number(_key(section, a.name), kwargs.pop(a.name), positive=a.positive)
+        kwargs[a.field] = a.convert(value) if a.convert is not None else value
+        used.append((a, value, kwargs[a.field]))
+    return kwargs, used
+
+
+def _alias_message(exc: ConfigError, section: str, used: list[tuple[Alias, float, float]]) -> ConfigError:
+    """A later check's message on a native key, said in the alias the user gave."""
+    text = str(exc)
+    for a, value, native_value in used:
+        native = _key(section, a.field) + ":"
+        if text.startswith(native):
+            rest = text[len(native) :]
+            return ConfigError(
+                f"{_key(section, a.name)} = {value:g} ({a.field} = {a.formula} = {native_value:g}):{rest}"
+            )
+    return exc
+
+
 @typing.dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, Field))
 def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
     """Class decorator: a frozen, self-validating settings dataclass for TOML section ``section``.
@@ -178,10 +243,16 @@ def settings(section: str) -> typing.Callable[[type[_T]], type[_T]]:
 
         @functools.wraps(init)
         def __init__(self, *args: Any, **kwargs: Any) -> None:
+            kwargs, used = resolve_aliases(pcls, section, args, kwargs)
             try:
-                init(self, *args, **kwargs)
-            except pydantic.ValidationError as exc:
-                raise config_error(exc, section, pcls) from None
+                try:
+                    init(self, *args, **kwargs)
+                except pydantic.ValidationError as exc:
+                    raise config_error(exc, section, pcls) from None
+            except ConfigError as exc:
+                if not used:
+                    raise
+                raise _alias_message(exc, section, used) from None
 
         pcls.__init__ = __init__  # type: ignore[method-assign]
         pcls.__section__ = section  # type: ignore[attr-defined]
@@ -219,6 +290,8 @@ def table(key: str, value: Any) -> dict:
 
 
 __all__ = [
+    "Alias",
+    "resolve_aliases",
     "integer",
     "whole_multiple",
     "Count",

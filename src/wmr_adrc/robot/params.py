@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from wmr_adrc.validation import Positive, settings
+from typing import ClassVar
+
+from wmr_adrc.validation import Alias, Positive, settings
 
 
 @settings("robot")
@@ -14,12 +16,20 @@ class Robot:
     wheel_radius : float
         r [m], (2)-(3).
     half_track : float
-        b [m], half the distance between the wheels (ROS ``wheel_separation = 2 b``).
+        b [m], half the distance between the wheels.
+    wheel_separation : float
+        2 b [m], the distance between the wheels (the ROS / Nav2 name): instead of
+        ``half_track``, never with it.
 
     Examples
     --------
     >>> Robot(wheel_radius=0.1, half_track=0.15).half_track
     0.15
+    >>> Robot(wheel_radius=0.033, wheel_separation=0.16).half_track
+    0.08
+    >>> Robot(wheel_separation=0)
+    Traceback (most recent call last):
+    wmr_adrc.errors.ConfigError: robot.wheel_separation: must be > 0, got 0
     >>> Robot(wheel_radius=-1.0)
     Traceback (most recent call last):
     wmr_adrc.errors.ConfigError: robot.wheel_radius: must be > 0, got -1.0
@@ -27,6 +37,13 @@ class Robot:
 
     wheel_radius: Positive = 0.1
     half_track: Positive = 0.15
+
+    __aliases__: ClassVar = (Alias("wheel_separation", "half_track", "wheel_separation / 2", lambda s: 0.5 * s),)
+
+    @property
+    def wheel_separation(self) -> float:
+        """2 b [m], the distance between the wheels (ROS ``wheel_separation``)."""
+        return 2.0 * self.half_track
 
     @classmethod
     def from_ros(cls, wheel_radius: float, wheel_separation: float) -> Robot:

@@ -6,7 +6,8 @@ syntax, the ``[disturbance.x]`` / ``[reference]`` tables and file names. Errors 
 one-line :class:`~wmr_adrc.errors.ConfigError` s naming the key or the file.
 
 Top-level keys: ``name``, ``duration`` [s], ``dt`` [s] (plant RK4 step),
-``sample_time`` [s] (controller period, a whole multiple of dt, default dt),
+``sample_time`` [s] (controller period, a whole multiple of dt, default dt) or
+``controller_frequency`` [Hz] (its inverse, Nav2's name; not both),
 ``controllers`` (list of ``fbtc``, ``fsmc``, ``fbadrc``). Sections: ``[robot]``,
 ``[initial]``, ``[slip]``, ``[disturbance.x]``, ``[disturbance.y]``, ``[reference]``,
 ``[gains]``, ``[observer]``, ``[metrics]``, ``[actuator]``, ``[sensor]``; see each
@@ -57,7 +58,8 @@ SECTIONS = {
     "plant": Plant,
     "physics": Physics,
 }
-TOP_KEYS = ("name", "duration", "dt", "sample_time", "controllers", "disturbance", "reference", *SECTIONS)
+_SCALARS = ("name", "duration", "dt", "sample_time", "controller_frequency", "controllers")
+TOP_KEYS = (*_SCALARS, "disturbance", "reference", *SECTIONS)
 
 
 def scenario_from_dict(
@@ -80,7 +82,7 @@ def scenario_from_dict(
     d = table("scenario", d)
     check_keys("", d, TOP_KEYS)
     known = known or {}
-    kw = {k: d[k] for k in ("name", "duration", "dt", "sample_time", "controllers") if k in d}
+    kw = {k: d[k] for k in _SCALARS if k in d}
     for sec, cls in SECTIONS.items():  # each checked before the (costly) reference is built
         if sec in d:
             done = known.get(sec)

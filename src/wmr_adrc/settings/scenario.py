@@ -14,7 +14,7 @@ import dataclasses
 import math
 from dataclasses import field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, ClassVar
 
 from pydantic import Field
 
@@ -25,9 +25,21 @@ from wmr_adrc.robot.signals import Signal
 from wmr_adrc.settings.physics import Physics, Plant, check_physics_plant
 from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial, Metrics, Observer, Sensor
 from wmr_adrc.trajectories.base import Reference
-from wmr_adrc.validation import Positive, check_keys, number, settings, table, whole_multiple
+from wmr_adrc.validation import (
+    Alias,
+    Positive,
+    check_keys,
+    number,
+    resolve_aliases,
+    settings,
+    table,
+    whole_multiple,
+)
 
 _DEFAULT_CONTROLLERS: tuple[ControllerName, ...] = ("fbtc", "fsmc", "fbadrc")
+
+#: ``controller_frequency`` [Hz] (Nav2's controller_server name) for ``sample_time`` = 1 / f
+_FREQUENCY = Alias("controller_frequency", "sample_time", "1 / controller_frequency", lambda f: 1.0 / f)
 
 
 def check_reference(value: Any, key: str = "reference") -> Reference:
@@ -65,6 +77,8 @@ class ControllerSettings:
     robot : Robot
     sample_time : float
         Controller period T [s].
+    controller_frequency : float
+        1 / T [Hz] (Nav2's name), instead of ``sample_time``, never with it.
     gains : Gains
     observer : Observer
     actuator : Actuator
@@ -76,6 +90,8 @@ class ControllerSettings:
     gains: Gains = field(default_factory=Gains)
     observer: Observer = field(default_factory=Observer)
     actuator: Actuator = field(default_factory=Actuator)
+
+    __aliases__: ClassVar = (_FREQUENCY,)
 
     def __post_init__(self):
         check_controller(self.reference, self.sample_time, self.gains, self.observer, self.actuator)
@@ -118,6 +134,8 @@ class Scenario:
         RK4 step [s] of the plant.
     sample_time : float, optional
         Controller period [s], a whole multiple of ``dt`` (default ``dt``).
+    controller_frequency : float, optional
+        1 / sample_time [Hz] (Nav2's name), instead of ``sample_time``, never with it.
     controllers : tuple of {"fbtc", "fsmc", "fbadrc"}
         Those :func:`~wmr_adrc.simulate_all` runs.
     robot, initial, slip, gains, observer, metrics, actuator, sensor, plant, physics : settings
@@ -164,6 +182,7 @@ class Scenario:
     base_dir: Annotated[Path, Field(strict=False)] = field(default=Path("."), repr=False, compare=False)
 
     __toml_names__ = {"disturbance_x": "disturbance.x", "disturbance_y": "disturbance.y"}
+    __aliases__: ClassVar = (_FREQUENCY,)
 
     def __post_init__(self):
         if self.sample_time is None:
@@ -243,7 +262,11 @@ class Scenario:
 
     # ---- copies and plain data
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with fields replaced (sections as objects or dicts of their keys), validated again."""
+        """A copy with fields replaced (sections as objects or dicts of their keys), validated again.
+
+        ``controller_frequency`` replaces ``sample_time``.
+        """
+        changes, _ = resolve_aliases(type(self), "", (), changes)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

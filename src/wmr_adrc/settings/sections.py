@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import BeforeValidator
 
@@ -17,7 +17,7 @@ from wmr_adrc.controllers.laws import tracking_gains
 from wmr_adrc.flatness.transform import SINGULARITY_MODES
 from wmr_adrc.observers.eso import OBSERVER_FORMS
 from wmr_adrc.observers.extended import OBSERVER_KINDS
-from wmr_adrc.validation import Count, NonNegative, Numbers, Positive, settings
+from wmr_adrc.validation import Alias, Count, NonNegative, Numbers, Positive, settings
 
 ControllerName = Literal["fbtc", "fsmc", "fbadrc"]  # the keys of CONTROLLER_KINDS (a test checks they agree)
 
@@ -132,6 +132,13 @@ class Actuator:
         :func:`wmr_adrc.controllers.laws.slip_speed`. Absent: no detection.
     anti_windup : true (default): the ESO and the speed integrator see the limited
         command. false feeds the ESO the requested, unlimited command (for comparison).
+
+    Nav2's names, with Nav2's meanings (docs/simulate.md has the table): ``max_vel_x``
+    sets ``max_v`` (the native bound is on |v|, so it bounds reversing at the same
+    speed), ``max_vel_theta`` sets ``max_w``. ``min_vel_x`` (a floor on v),
+    ``acc_lim_x`` (a bound on |v'| alone) and ``acc_lim_theta`` (on |w'|) have no native
+    equivalent yet and are refused, never approximated. A native key and its alias
+    together are refused.
     """
 
     max_wheel_speed: Positive | None = None
@@ -141,6 +148,30 @@ class Actuator:
     max_accel: Positive | None = None
     slip_threshold: Positive | None = None
     anti_windup: bool = True
+
+    __aliases__: ClassVar = (
+        Alias("max_vel_x", "max_v", "max_vel_x"),
+        Alias("max_vel_theta", "max_w", "max_vel_theta"),
+        Alias(
+            "min_vel_x",
+            "max_v",
+            refuse="Nav2's floor on the forward speed has no native equivalent yet; it lands with "
+            "[actuator] min_v (issue 22 section 2)",
+        ),
+        Alias(
+            "acc_lim_x",
+            "max_accel",
+            refuse="Nav2's bound on |dv/dt| alone has no native equivalent (max_accel bounds the whole "
+            "body acceleration hypot(dv/dt, v w) [m/s^2], max_wheel_accel each wheel's [rad/s^2]); "
+            "give one of those",
+        ),
+        Alias(
+            "acc_lim_theta",
+            "max_wheel_accel",
+            refuse="Nav2's bound on |dw/dt| alone has no native equivalent (max_wheel_accel bounds each "
+            "wheel's acceleration [rad/s^2], max_accel the body's [m/s^2]); give one of those",
+        ),
+    )
 
     @property
     def limited(self) -> bool:

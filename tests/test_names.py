@@ -1,0 +1,241 @@
+"""The names a robot user has (issue 22, section 5): ROS / Nav2 keys and one angle-unit rule.
+
+Each alias is accepted with its meaning (checked against the native key it sets, and
+against the physics it implies), refused where it conflicts or has no native
+equivalent, the same in Python and in TOML, and written back under the native key.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import wmr_adrc as w
+from wmr_adrc.cli.main import main
+from wmr_adrc.errors import ConfigError
+from wmr_adrc.scenario import scenario_from_dict
+from wmr_adrc.scenario.io import scenario_to_toml
+
+CIRCLE = {"kind": "circle", "center": [0.0, 1.0], "radius": 1.0, "speed": 0.15, "start_angle_deg": -90.0}
+
+
+def _refused(message: str, build) -> None:
+    with pytest.raises(ConfigError) as exc:
+        build()
+    assert str(exc.value) == message
+    assert "\n" not in str(exc.value)
+
+
+# ------------------------------------------------------------------ [robot] wheel_separation
+def test_wheel_separation_is_twice_the_half_track_in_python_and_toml():
+    assert w.Robot(wheel_radius=0.033, wheel_separation=0.16) == w.Robot(wheel_radius=0.033, half_track=0.08)
+    assert w.Robot(wheel_separation=0.3).half_track == pytest.approx(0.15, abs=1e-15)
+    assert w.Robot(half_track=0.08).wheel_separation == pytest.approx(0.16, abs=1e-15)
+    s = scenario_from_dict({"duration": 2.5, "robot": {"wheel_separation": 0.16}, "reference": CIRCLE})
+    assert s.robot.half_track == pytest.approx(0.08, abs=1e-15)
+    assert w.Scenario(duration=2.5, robot={"wheel_separation": 0.16}, reference=s.reference).robot == s.robot
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (
+            {"half_track": 0.08, "wheel_separation": 0.16},
+            "robot.half_track, robot.wheel_separation: give one of the two, not both "
+            "(half_track = wheel_separation / 2)",
+        ),
+        ({"wheel_separation": 0.0}, "robot.wheel_separation: must be > 0, got 0.0"),
+        ({"wheel_separation": -0.16}, "robot.wheel_separation: must be > 0, got -0.16"),
+        ({"wheel_separation": "0.16"}, "robot.wheel_separation: must be a number, got '0.16'"),
+        ({"wheel_separation": math.nan}, "robot.wheel_separation: must be finite, got nan"),
+    ],
+)
+def test_wheel_separation_refused(kw, message):
+    _refused(message, lambda: w.Robot(**kw))
+    _refused(message, lambda: scenario_from_dict({"duration": 2.5, "robot": kw, "reference": CIRCLE}))
+
+
+def test_both_refused_also_positionally():
+    _refused(
+        "robot.half_track, robot.wheel_separation: give one of the two, not both (half_track = wheel_separation / 2)",
+        lambda: w.Robot(0.033, 0.08, wheel_separation=0.16),
+    )
+
+
+def test_unknown_robot_key_lists_the_alias():
+    _refused(
+        "robot.track: unknown key (allowed: half_track, wheel_radius, wheel_separation)",
+        lambda: w.Robot(track=0.16),
+    )
+
+
+# ------------------------------------------------------------------ [actuator] Nav2 names
+def test_nav2_speed_limits_set_the_native_keys():
+    a = w.Actuator(max_vel_x=0.22, max_vel_theta=2.75, max_wheel_speed=6.67)
+    assert a == w.Actuator(max_v=0.22, max_w=2.75, max_wheel_speed=6.67)
+    s = scenario_from_dict(
+        {"duration": 2.5, "actuator": {"max_vel_x": 0.22, "max_vel_theta": 2.75}, "reference": CIRCLE}
+    )
+    assert (s.actuator.max_v, s.actuator.max_w) == (0.22, 2.75)
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (
+            {"max_v": 0.22, "max_vel_x": 0.22},
+            "actuator.max_v, actuator.max_vel_x: give one of the two, not both (max_v = max_vel_x)",
+        ),
+        (
+            {"max_w": 2.0, "max_vel_theta": 2.75},
+            "actuator.max_w, actuator.max_vel_theta: give one of the two, not both (max_w = max_vel_theta)",
+        ),
+        ({"max_vel_x": -0.22}, "actuator.max_vel_x: must be > 0, got -0.22"),
+        ({"max_vel_theta": 0}, "actuator.max_vel_theta: must be > 0, got 0"),
+        (
+            {"min_vel_x": 0.0},
+            "actuator.min_vel_x: Nav2's floor on the forward speed has no native equivalent yet; it lands "
+            "with [actuator] min_v (issue 22 section 2)",
+        ),
+        (
+            {"acc_lim_x": 2.5},
+            "actuator.acc_lim_x: Nav2's bound on |dv/dt| alone has no native equivalent (max_accel bounds "
+            "the whole body acceleration hypot(dv/dt, v w) [m/s^2], max_wheel_accel each wheel's [rad/s^2]); "
+            "give one of those",
+        ),
+        (
+            {"acc_lim_theta": 3.2},
+            "actuator.acc_lim_theta: Nav2's bound on |dw/dt| alone has no native equivalent (max_wheel_accel "
+            "bounds each wheel's acceleration [rad/s^2], max_accel the body's [m/s^2]); give one of those",
+        ),
+    ],
+)
+def test_nav2_actuator_names_refused(kw, message):
+    _refused(message, lambda: w.Actuator(**kw))
+    _refused(message, lambda: scenario_from_dict({"duration": 2.5, "actuator": kw, "reference": CIRCLE}))
+
+
+# ------------------------------------------------------------------ controller_frequency
+def test_controller_frequency_is_the_inverse_sample_time():
+    ref = w.Circle(center=(0, 1), radius=1.0, speed=0.15, start_angle=-math.pi / 2)
+    s = w.Scenario(duration=2.5, controller_frequency=50, reference=ref)
+    assert s.sample_time == 1 / 50 and s.substeps == 20 and s.n_samples == 126
+    assert scenario_from_dict({"duration": 2.5, "controller_frequency": 50.0, "reference": CIRCLE}).sample_time == 0.02
+    assert w.ControllerSettings(reference=ref, controller_frequency=100).sample_time == 0.01
+    assert s.replace(controller_frequency=100).sample_time == 0.01  # replaces sample_time, no conflict
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (
+            {"controller_frequency": 50, "sample_time": 0.02},
+            "sample_time, controller_frequency: give one of the two, not both (sample_time = 1 / controller_frequency)",
+        ),
+        ({"controller_frequency": 0}, "controller_frequency: must be > 0, got 0"),
+        (
+            {"controller_frequency": 30},
+            "controller_frequency = 30 (sample_time = 1 / controller_frequency = 0.0333333): "
+            "must be a whole multiple of dt = 0.001, got 0.0333333",
+        ),
+        (
+            {"controller_frequency": 0.1},
+            "controller_frequency = 0.1 (sample_time = 1 / controller_frequency = 10): "
+            "must not exceed duration = 2.5, got 10",
+        ),
+    ],
+)
+def test_controller_frequency_refused(kw, message):
+    ref = w.Circle(center=(0, 1), radius=1.0, speed=0.15)
+    _refused(message, lambda: w.Scenario(duration=2.5, reference=ref, **kw))
+    _refused(message, lambda: scenario_from_dict({"duration": 2.5, "reference": CIRCLE, **kw}))
+
+
+def test_written_scenario_uses_the_native_keys_and_reads_back_equal():
+    d = {
+        "duration": 2.5,
+        "controller_frequency": 50.0,
+        "robot": {"wheel_radius": 0.033, "wheel_separation": 0.16},
+        "actuator": {"max_wheel_speed": 6.67, "max_vel_x": 0.22, "max_vel_theta": 2.75},
+        "reference": CIRCLE,
+    }
+    s = scenario_from_dict(d)
+    text = scenario_to_toml(s)
+    back = tomllib.loads(text)
+    assert back["sample_time"] == 0.02 and "controller_frequency" not in back
+    assert back["robot"] == {"wheel_radius": 0.033, "half_track": 0.08}
+    assert back["actuator"]["max_v"] == 0.22 and back["actuator"]["max_w"] == 2.75
+    assert not {"max_vel_x", "max_vel_theta"} & set(back["actuator"])
+    assert scenario_from_dict(back) == s
+
+
+# ------------------------------------------------------------------ a TurtleBot as a new user writes it
+TURTLEBOT = """
+name = "turtlebot"
+duration = 6.0
+dt = 0.001
+controller_frequency = 50.0
+controllers = ["fbtc", "fbadrc"]
+
+[robot]
+wheel_radius = 0.033
+wheel_separation = 0.16
+
+[actuator]
+max_wheel_speed = 6.67
+max_vel_x = 0.22
+max_vel_theta = 2.75
+
+[reference]
+kind = "circle"
+center = [0.0, 1.0]
+radius = 1.0
+speed = 0.15
+start_angle_deg = -90.0
+duration = 6.0
+
+[metrics]
+after = 2.0
+"""
+
+
+def test_turtlebot_with_nav2_names_runs_from_the_cli(tmp_path):
+    path = tmp_path / "turtlebot.toml"
+    path.write_text(TURTLEBOT)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-figures"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    # on the circle v = 0.15, w = v / R: the outer wheel turns at (v + b w) / r with b = 0.16 / 2
+    outer = (0.15 + 0.08 * 0.15 / 1.0) / 0.033
+    for name in ("fbtc", "fbadrc"):
+        assert metrics[name]["status"] == "ok"
+        # (FBADRC: within its observer transient; the default b = 0.15 m would give 5.23 rad/s)
+        assert metrics[name]["peak_wheel_speed"] == pytest.approx(outer, rel=1e-4)
+        assert metrics[name]["rmse"] < 1e-4  # starts on the reference, no disturbance [m]
+        with open(out / f"timeseries_{name}.csv") as fh:
+            rows = list(csv.DictReader(fh))
+        t = np.array([float(r["t"]) for r in rows])
+        assert np.allclose(np.diff(t), 0.02, rtol=0, atol=1e-12)  # 50 Hz
+        assert len(t) == 301
+    written = tomllib.loads((out / "scenario.toml").read_text())
+    assert written["robot"]["half_track"] == 0.08 and written["sample_time"] == 0.02
+
+
+def test_turtlebot_in_python_is_the_same_scenario():
+    from_file = scenario_from_dict(tomllib.loads(TURTLEBOT))
+    s = w.Scenario(
+        name="turtlebot",
+        duration=6.0,
+        controller_frequency=50,
+        controllers=("fbtc", "fbadrc"),
+        robot=w.Robot(wheel_radius=0.033, wheel_separation=0.16),
+        actuator=w.Actuator(max_wheel_speed=6.67, max_vel_x=0.22, max_vel_theta=2.75),
+        reference=from_file.reference,
+        metrics={"after": 2.0},
+    )
+    assert s == from_file
