@@ -426,7 +426,7 @@ def test_categorical_and_list_values(short, tmp_path):
             "controllers": ["fbadrc"],
             "param": [
                 {"name": "form", "key": "observer.form", "values": ["current", "predictive"]},
-                {"name": "goal", "key": "reference.goal", "values": [[3.5, 5.0, -90.0], [3.0, 4.0, -45.0]]},
+                {"name": "goal", "key": "reference.goal_deg", "values": [[3.5, 5.0, -90.0], [3.0, 4.0, -45.0]]},
             ],
         },
     )
@@ -438,7 +438,9 @@ def test_categorical_and_list_values(short, tmp_path):
     assert rows[1]["goal"] == "[3.0, 4.0, -45.0]"
     base = scenario_to_dict(short)
     m = simulate(
-        scenario_from_dict(apply_overrides(base, {"observer.form": "predictive", "reference.goal": [3.0, 4.0, -45.0]})),
+        scenario_from_dict(
+            apply_overrides(base, {"observer.form": "predictive", "reference.goal_deg": [3.0, 4.0, -45.0]})
+        ),
         "fbadrc",
         record=False,
     ).metrics

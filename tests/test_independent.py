@@ -42,8 +42,8 @@ CASES = {
     "hermite, no slip, slow wind": {
         "reference": {
             "kind": "hermite",
-            "start": [0.0, 0.0, 0.0],
-            "goal": [3.0, 2.0, 60.0],
+            "start_deg": [0.0, 0.0, 0.0],
+            "goal_deg": [3.0, 2.0, 60.0],
             "start_speed": 0.5,
             "goal_speed": 0.5,
         },

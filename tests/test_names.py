@@ -17,15 +17,15 @@ import pytest
 
 import wmr_adrc as w
 from wmr_adrc.cli.main import main
-from wmr_adrc.errors import ConfigError
+from wmr_adrc.errors import ConfigError, TrajectoryError
 from wmr_adrc.scenario import scenario_from_dict
 from wmr_adrc.scenario.io import scenario_to_toml
 
 CIRCLE = {"kind": "circle", "center": [0.0, 1.0], "radius": 1.0, "speed": 0.15, "start_angle_deg": -90.0}
 
 
-def _refused(message: str, build) -> None:
-    with pytest.raises(ConfigError) as exc:
+def _refused(message: str, build, error: type[Exception] = ConfigError) -> None:
+    with pytest.raises(error) as exc:
         build()
     assert str(exc.value) == message
     assert "\n" not in str(exc.value)
@@ -239,3 +239,126 @@ def test_turtlebot_in_python_is_the_same_scenario():
         metrics={"after": 2.0},
     )
     assert s == from_file
+
+
+# ------------------------------------------------------------------ angles: _deg is degrees, else radians
+HERMITE_DEG = {"kind": "hermite", "start_deg": [0.0, 0.0, 45.0], "goal_deg": [3.5, 5.0, -90.0]}
+SPEEDS = {"start_speed": 0.6, "goal_speed": 0.6}
+LOOKS_LIKE_DEGREES = (
+    "reference.start: angle 45 rad is beyond 2 pi, likely degrees; a key without _deg is in radians: "
+    "give start_deg for degrees"
+)
+
+
+def test_hermite_takes_the_toml_keys_in_python_with_the_same_units():
+    rad = w.Hermite((0, 0, math.radians(45)), (3.5, 5, math.radians(-90)), 0.6, 0.6, 10.0)
+    deg = w.Hermite(start_deg=(0, 0, 45), goal_deg=(3.5, 5, -90), start_speed=0.6, goal_speed=0.6)
+    assert deg == rad and deg.start[2] == math.radians(45) and deg.goal[2] == math.radians(-90)
+    toml_deg = scenario_from_dict({"reference": {**HERMITE_DEG, **SPEEDS}}).reference
+    toml_rad = scenario_from_dict(
+        {"reference": {"kind": "hermite", "start": [0, 0, math.radians(45)], "goal": [3.5, 5, -math.pi / 2], **SPEEDS}}
+    ).reference
+    t = np.linspace(0, 10, 11)
+    for ref in (toml_deg, toml_rad):
+        np.testing.assert_allclose(ref.derivatives(t), rad.derivatives(t), rtol=0, atol=1e-12)
+    # the heading (10) at the ends is the pose's, in radians
+    th = rad.flat_state([0.0, 10.0])["theta"]
+    np.testing.assert_allclose(th, [math.pi / 4, -math.pi / 2], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("python", "table", "message"),
+    [
+        ({"start": (0, 0, 45), "goal": (3.5, 5, 0)}, {"start": [0, 0, 45], "goal": [3.5, 5, 0]}, LOOKS_LIKE_DEGREES),
+        (
+            {"start": (0, 0, 0.5), "start_deg": (0, 0, 30), "goal": (1, 1, 0)},
+            {"start": [0, 0, 0.5], "start_deg": [0, 0, 30], "goal": [1, 1, 0]},
+            "reference.start, reference.start_deg: give one of the two, not both "
+            "(start in radians, start_deg in degrees)",
+        ),
+        (
+            {"start": (0, 0, 0), "goal": (3.5, 5, -90)},
+            {"start": [0, 0, 0], "goal": [3.5, 5, -90]},
+            "reference.goal: angle -90 rad is beyond 2 pi, likely degrees; a key without _deg is in radians: "
+            "give goal_deg for degrees",
+        ),
+    ],
+)
+def test_hermite_angle_refused_alike_in_python_and_toml(python, table, message):
+    _refused(message, lambda: w.Hermite(**python, **SPEEDS))
+    _refused(message, lambda: scenario_from_dict({"reference": {"kind": "hermite", **table, **SPEEDS}}))
+
+
+def test_hermite_missing_pose_is_a_one_line_error():
+    _refused(
+        "reference.goal: missing (a pose [x, y, theta] [rad], or goal_deg)",
+        lambda: w.Hermite(start=(0, 0, 0), start_speed=0.5, goal_speed=0.5),
+        TrajectoryError,
+    )
+    _refused(
+        "reference.goal: missing (start = [x, y, theta] [rad], or goal_deg with theta in degrees)",
+        lambda: scenario_from_dict({"reference": {"kind": "hermite", "start": [0, 0, 0], **SPEEDS}}),
+    )
+
+
+def test_circle_start_angle_in_radians_or_degrees():
+    a = w.Circle(center=(0, 1), radius=1.0, speed=0.15, start_angle_deg=-90.0)
+    b = w.Circle(center=(0, 1), radius=1.0, speed=0.15, start_angle=-math.pi / 2)
+    assert a == b and a.start_angle == -math.pi / 2
+    np.testing.assert_allclose(a(0.0)[:, 0], [0.0, 0.0], rtol=0, atol=1e-15)  # center + R (0, -1)
+    for key, value in (("start_angle_deg", -90.0), ("start_angle", -math.pi / 2)):
+        table = {k: v for k, v in CIRCLE.items() if k != "start_angle_deg"} | {key: value}
+        ref = scenario_from_dict({"reference": table}).reference
+        np.testing.assert_allclose(ref(0.0)[:, 0], [0.0, 0.0], rtol=0, atol=1e-15)
+    message = (
+        "reference.start_angle: angle -90 rad is beyond 2 pi, likely degrees; a key without _deg is in radians: "
+        "give start_angle_deg for degrees"
+    )
+    _refused(message, lambda: w.Circle(start_angle=-90.0))
+    table = {k: v for k, v in CIRCLE.items() if k != "start_angle_deg"} | {"start_angle": -90.0}
+    _refused(message, lambda: scenario_from_dict({"reference": table}))
+    _refused(
+        "reference.start_angle, reference.start_angle_deg: give one of the two, not both "
+        "(start_angle in radians, start_angle_deg in degrees)",
+        lambda: w.Circle(start_angle=0.1, start_angle_deg=10.0),
+    )
+
+
+def test_optimal_poses_follow_the_same_rule():
+    from wmr_adrc.scenario.planning_io import problem_from_config
+
+    problem, _ = problem_from_config({"kind": "optimal", "start_deg": [0, 0, 45], "goal": [3.5, 5, -1.5]}, 10.0)
+    assert problem.start == (0.0, 0.0, math.radians(45)) and problem.goal == (3.5, 5.0, -1.5)
+    _refused(
+        LOOKS_LIKE_DEGREES,
+        lambda: problem_from_config({"kind": "optimal", "start": [0, 0, 45], "goal": [1, 1, 0]}, 10.0),
+    )
+    _refused(
+        "reference.goal: missing (need goal = [x, y, theta] [rad] or goal_deg = [x, y, theta_deg])",
+        lambda: problem_from_config({"kind": "optimal", "start": [0, 0, 0]}, 10.0),
+    )
+
+
+def test_builtin_scenarios_say_degrees_in_the_key():
+    from wmr_adrc.scenario.io import builtin_path
+
+    for name in ("paper", "paper-hermite"):
+        ref = tomllib.loads(builtin_path(name).read_text())["reference"]
+        assert ref["start_deg"] == [0.0, 0.0, 45.0] and ref["goal_deg"] == [3.5, 5.0, -90.0]
+        assert "start" not in ref and "goal" not in ref
+    ref = w.load_scenario("paper-hermite").reference  # the same headings as before the rule: 45 and -90 deg
+    assert ref.start == (0.0, 0.0, math.radians(45)) and ref.goal == (3.5, 5.0, math.radians(-90))
+
+
+def test_references_round_trip_through_toml_exactly():
+    ref = w.Hermite((0, 0, 0.7), (3, 2, -1.2), 0.5, 0.4, 6.0)
+    s = w.Scenario(duration=6.0, reference=ref)
+    back = scenario_from_dict(tomllib.loads(scenario_to_toml(s)))
+    assert back.reference.start == ref.start and back.reference.goal == ref.goal and back == s
+    c = w.Circle(center=(0, 1), radius=1.0, speed=0.15, start_angle_deg=-30.0)
+    s = w.Scenario(duration=5.0, reference=c)
+    back = scenario_from_dict(tomllib.loads(scenario_to_toml(s)))
+    assert back.reference.start_angle == c.start_angle
+    # read from a file: written back with the keys as given
+    s = scenario_from_dict({"reference": {**HERMITE_DEG, **SPEEDS}})
+    assert tomllib.loads(scenario_to_toml(s))["reference"]["start_deg"] == [0.0, 0.0, 45.0]

@@ -168,7 +168,7 @@ def test_zero_boundary_speed_refused(key):
 
 
 def test_zero_boundary_speed_refused_in_config(tmp_path):
-    section = {"kind": "optimal", "start": [0, 0, 45], "goal": [3.5, 5, -90], "goal_speed": 0}
+    section = {"kind": "optimal", "start_deg": [0, 0, 45], "goal_deg": [3.5, 5, -90], "goal_speed": 0}
     with pytest.raises(ConfigError, match="reference.goal_speed"):
         reference_from_config(section, 10.0, tmp_path)
 

@@ -24,8 +24,8 @@ half_track = 0.15
 
 [reference]
 kind = "optimal"
-start = [0.0, 0.0, 45.0]
-goal = [3.5, 5.0, -90.0]
+start_deg = [0.0, 0.0, 45.0]
+goal_deg = [3.5, 5.0, -90.0]
 start_speed = 0.5
 goal_speed = "free"
 min_speed = 0.1
@@ -70,7 +70,7 @@ def test_problem_from_config():
 
 def test_defaults_and_paper_obstacles():
     problem, options = problem_from_config(
-        {"kind": "optimal", "start": [0, 0, 45], "goal": [3.5, 5, -90], "obstacles": "paper"}, 10.0
+        {"kind": "optimal", "start_deg": [0, 0, 45], "goal_deg": [3.5, 5, -90], "obstacles": "paper"}, 10.0
     )
     assert problem.obstacles == PAPER_OBSTACLES
     assert problem.start_speed is None and problem.goal_speed is None

@@ -56,6 +56,46 @@ def number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False
     return x
 
 
+def radians(key: str, rad: Any = None, deg: Any = None, *, index: int | None = None) -> Any:
+    """One angle [rad] given as ``key`` (radians) or ``key_deg`` (degrees): the units rule.
+
+    An angle key ends in ``_deg`` when it is in degrees, otherwise it is radians, in
+    Python and TOML alike. ``index``: the value is a sequence (a pose ``[x, y, theta]``)
+    whose element ``index`` is the angle; the others pass through as numbers. Returns
+    None when neither is given. ConfigError (naming the key) when both are given, or when
+    a radian angle exceeds 2 pi in magnitude: such a value is almost surely degrees
+    (scenario files before this rule gave poses in degrees under the bare key), so it is
+    refused rather than read as radians.
+    """
+    name, dname = key.rsplit(".", 1)[-1], key + "_deg"
+    if rad is not None and deg is not None:
+        raise ConfigError(f"{key}, {dname}: give one of the two, not both ({name} in radians, {name}_deg in degrees)")
+    if rad is None and deg is None:
+        return None
+    given, gkey = (rad, key) if deg is None else (deg, dname)
+    if index is None:
+        th = number(gkey, given)
+    else:
+        try:
+            parts = [number(gkey, v) for v in given]
+        except TypeError:
+            raise ConfigError(f"{gkey}: must be a list of numbers, got {given!r}") from None
+        if len(parts) <= index:
+            raise ConfigError(f"{gkey}: must have {index + 1} numbers, got {len(parts)}")
+        th = parts[index]
+    if deg is not None:
+        th = math.radians(th)
+    elif abs(th) > 2.0 * math.pi:
+        raise ConfigError(
+            f"{key}: angle {th:g} rad is beyond 2 pi, likely degrees; a key without _deg is in radians: "
+            f"give {name}_deg for degrees"
+        )
+    if index is None:
+        return th
+    parts[index] = th
+    return tuple(parts)
+
+
 def _field_type(cls, name: str):
     """The type of field ``name`` of ``cls``, Annotated and Optional unwrapped."""
     tp = typing.get_type_hints(cls, include_extras=True).get(name) if cls is not None else None
@@ -291,6 +331,7 @@ def table(key: str, value: Any) -> dict:
 
 __all__ = [
     "Alias",
+    "radians",
     "resolve_aliases",
     "integer",
     "whole_multiple",

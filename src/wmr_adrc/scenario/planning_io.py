@@ -9,7 +9,6 @@ saved spline.
 
 from __future__ import annotations
 
-import math
 import pathlib
 
 from wmr_adrc.errors import ConfigError, TrajectoryError
@@ -24,14 +23,16 @@ from wmr_adrc.planning import (
 )
 from wmr_adrc.robot.params import Robot
 from wmr_adrc.trajectories.bspline import BSplineReference
-from wmr_adrc.validation import number
+from wmr_adrc.validation import number, radians
 
 __all__ = ["problem_from_config", "reference_from_config"]
 
 _OPTIMAL_KEYS = {
     "kind",
     "start",
+    "start_deg",
     "goal",
+    "goal_deg",
     "duration",
     "start_speed",
     "goal_speed",
@@ -57,11 +58,17 @@ _OBSTACLE_KEYS = {
 
 
 def _pose(section: dict, key: str):
-    val = section.get(key)
-    if not isinstance(val, list | tuple) or len(val) != 3:
-        raise ConfigError(f"reference.{key}: must be [x, y, theta_deg], got {val!r}")
-    x, y, th = (number(f"reference.{key}", v) for v in val)
-    return x, y, math.radians(th)
+    """``key`` (``[x, y, theta]`` [m, m, rad]) or ``key_deg`` (theta in degrees), the pose in radians."""
+    for k, unit in ((key, "theta"), (f"{key}_deg", "theta_deg")):
+        val = section.get(k)
+        if val is not None and (not isinstance(val, list | tuple) or len(val) != 3):
+            raise ConfigError(f"reference.{k}: must be [x, y, {unit}], got {val!r}")
+    pose = radians(f"reference.{key}", section.get(key), section.get(f"{key}_deg"), index=2)
+    if pose is None:
+        raise ConfigError(
+            f"reference.{key}: missing (need {key} = [x, y, theta] [rad] or {key}_deg = [x, y, theta_deg])"
+        )
+    return pose
 
 
 def _obstacles(raw) -> tuple:
@@ -113,9 +120,6 @@ def problem_from_config(
     unknown = sorted(set(section) - _OPTIMAL_KEYS)
     if unknown:
         raise ConfigError(f'reference.{unknown[0]}: unknown key for kind = "optimal"')
-    for key in ("start", "goal"):
-        if key not in section:
-            raise ConfigError(f"reference.{key}: missing (need [x, y, theta_deg])")
     kw: dict = {"start": _pose(section, "start"), "goal": _pose(section, "goal")}
     kw["duration"] = section.get("duration", duration)
     for key in ("start_speed", "goal_speed"):
@@ -153,13 +157,17 @@ def reference_from_config(
     ``kind = "spline"``: only ``file`` (path to a JSON spline written by the planner or
     ``wmr-adrc plan``, relative to ``base_dir``), which is loaded.
 
-    ``kind = "optimal"`` keys (SI units; angles in degrees only where named ``theta_deg``):
+    ``kind = "optimal"`` keys (SI units; angles in radians, in degrees where the key ends in ``_deg``):
 
     ==========================  ============================================  =================
     key                         meaning                                       default
     ==========================  ============================================  =================
-    ``start``                   start pose ``[x, y, theta_deg]`` [m, m, deg]  required
-    ``goal``                    goal pose ``[x, y, theta_deg]``               required
+    ``start``                   start pose ``[x, y, theta]`` [m, m, rad]      required (or
+                                                                              ``start_deg``)
+    ``start_deg``               start pose ``[x, y, theta_deg]`` [m, m, deg]  instead of start
+    ``goal``                    goal pose ``[x, y, theta]`` [m, m, rad]       required (or
+                                                                              ``goal_deg``)
+    ``goal_deg``                goal pose ``[x, y, theta_deg]``               instead of goal
     ``duration``                T [s] of the reference                        scenario duration
     ``start_speed``             boundary speed [m/s] > 0, or ``"free"``       ``"free"``
     ``goal_speed``              boundary speed [m/s] > 0, or ``"free"``       ``"free"``

@@ -1,9 +1,14 @@
 """The ``[reference]`` table of a scenario file, as a reference object.
 
+Angles follow one rule, as in Python: a key ending in ``_deg`` is in degrees, any other
+is in radians (``start = [x, y, theta]`` [m, m, rad] or ``start_deg = [x, y, theta_deg]``,
+not both; a radian angle beyond 2 pi is refused as likely degrees).
+
 Kinds: ``polynomial`` (``x``, ``y`` coefficient lists, ascending powers, optional
-``duration``), ``hermite`` (``start``, ``goal`` = ``[x, y, theta_deg]``, ``start_speed``,
-``goal_speed`` [m/s] > 0, optional ``duration``), ``circle`` (``center``, ``radius``,
-``speed``, optional ``start_angle_deg``, ``clockwise``, ``duration``), ``figure_eight``
+``duration``), ``hermite`` (``start`` or ``start_deg``, ``goal`` or ``goal_deg`` (poses),
+``start_speed``, ``goal_speed`` [m/s] > 0, optional ``duration``), ``circle`` (``center``,
+``radius``, ``speed``, optional ``start_angle`` [rad] or ``start_angle_deg``,
+``clockwise``, ``duration``), ``figure_eight``
 (``center``, ``width``, ``height``, ``period``, optional ``duration``), ``spline`` (a
 saved B-spline: ``file``, or inline ``degree``, ``knots``, ``coefficients``,
 ``duration``) and ``optimal`` (planned; see :mod:`wmr_adrc.scenario.planning_io`).
@@ -13,7 +18,6 @@ saved B-spline: ``file``, or inline ``degree``, ``knots``, ``coefficients``,
 from __future__ import annotations
 
 import json
-import math
 from collections import OrderedDict
 from pathlib import Path
 
@@ -35,9 +39,18 @@ def _numbers(key: str, value, length: int | None = None) -> list[float]:
     return out
 
 
-def _pose(key: str, value) -> tuple[float, float, float]:
-    x, y, th = _numbers(key, value, 3)
-    return x, y, math.radians(th)
+def _poses(d: dict) -> dict:
+    """The ``start``/``start_deg`` and ``goal``/``goal_deg`` keys given, as checked lists of three numbers."""
+    out = {}
+    for name in ("start", "goal"):
+        if name not in d and f"{name}_deg" not in d:
+            raise ConfigError(
+                f"reference.{name}: missing (start = [x, y, theta] [rad], or {name}_deg with theta in degrees)"
+            )
+        for k in (name, f"{name}_deg"):
+            if k in d:
+                out[k] = _numbers(f"reference.{k}", d[k], 3)
+    return out
 
 
 def _require(d: dict, kind: str, keys) -> None:
@@ -90,14 +103,17 @@ def build_reference(
             _require(d, "polynomial", ("x", "y"))
             ref: Reference = Polynomial(_numbers("reference.x", d["x"]), _numbers("reference.y", d["y"]), T())
         elif kind == "hermite":
-            keys = ("start", "goal", "start_speed", "goal_speed")
+            keys = ("start", "start_deg", "goal", "goal_deg", "start_speed", "goal_speed")
             check_keys("reference", d, ("kind", *keys, "duration"))
-            _require(d, "hermite", keys)
+            poses = _poses(d)
+            _require(d, "hermite", ("start_speed", "goal_speed"))
             s0, s1 = (number(f"reference.{k}", d[k], positive=True) for k in ("start_speed", "goal_speed"))
-            ref = Hermite(_pose("reference.start", d["start"]), _pose("reference.goal", d["goal"]), s0, s1, T())
+            ref = Hermite(start_speed=s0, goal_speed=s1, duration=T(), **poses)
         elif kind == "circle":
             check_keys(
-                "reference", d, ("kind", "center", "radius", "speed", "start_angle_deg", "clockwise", "duration")
+                "reference",
+                d,
+                ("kind", "center", "radius", "speed", "start_angle", "start_angle_deg", "clockwise", "duration"),
             )
             _require(d, "circle", ("center", "radius", "speed"))
             clockwise = d.get("clockwise", False)
@@ -107,7 +123,8 @@ def build_reference(
                 _numbers("reference.center", d["center"], 2),
                 number("reference.radius", d["radius"]),
                 number("reference.speed", d["speed"]),
-                start_angle=math.radians(number("reference.start_angle_deg", d.get("start_angle_deg", 0.0))),
+                start_angle=d.get("start_angle"),
+                start_angle_deg=d.get("start_angle_deg"),
                 clockwise=clockwise,
                 duration=T(),
             )
@@ -133,5 +150,5 @@ def build_reference(
             ref = PLANNED.get(d, duration, base_dir, robot)
     except TrajectoryError as exc:
         raise ConfigError(str(exc)) from None
-    ref.config = dict(d)  # written back as read (a plan is re-planned from its problem, degrees stay exact)
+    ref.config = dict(d)  # written back as read (a plan is re-planned from its problem, _deg keys stay exact)
     return ref

@@ -8,6 +8,7 @@ import numpy as np
 
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
+from wmr_adrc.validation import radians
 
 
 def _positive(name: str, value) -> float:
@@ -38,7 +39,10 @@ class Circle(Reference):
     speed : float
         v [m/s] > 0 along the circle (so w = +-v/R by (12)).
     start_angle : float
-        phi_0 [rad], the polar angle of the start point about the center.
+        phi_0 [rad], the polar angle of the start point about the center (default 0;
+        beyond 2 pi in magnitude refused: almost surely degrees).
+    start_angle_deg : float
+        phi_0 in degrees (the TOML key of the same name), instead of ``start_angle``.
     clockwise : bool
         Direction of travel (default counter-clockwise).
     duration : float
@@ -60,16 +64,16 @@ class Circle(Reference):
         radius: float = 1.0,
         speed: float = 0.5,
         *,
-        start_angle: float = 0.0,
+        start_angle: float | None = None,
+        start_angle_deg: float | None = None,
         clockwise: bool = False,
         duration: float = 10.0,
     ):
         self.center = _point("center", center)
         self.radius = _positive("radius", radius)
         self.speed = _positive("speed", speed)
-        self.start_angle = float(start_angle)
-        if not math.isfinite(self.start_angle):
-            raise TrajectoryError(f"reference.start_angle_deg: must be finite, got {start_angle!r}")
+        phi0 = radians("reference.start_angle", start_angle, start_angle_deg)
+        self.start_angle = 0.0 if phi0 is None else phi0
         self.clockwise = bool(clockwise)
         self.duration = _positive("duration", duration)
 
@@ -91,7 +95,7 @@ class Circle(Reference):
             "center": list(self.center),
             "radius": self.radius,
             "speed": self.speed,
-            "start_angle_deg": math.degrees(self.start_angle),
+            "start_angle": self.start_angle,  # radians, exactly as held
             "clockwise": self.clockwise,
             "duration": self.duration,
         }

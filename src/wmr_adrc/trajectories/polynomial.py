@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
+from wmr_adrc.validation import radians
 
 
 class Polynomial(Reference):
@@ -77,10 +77,14 @@ class Hermite(Polynomial):
     Parameters
     ----------
     start, goal : (x [m], y [m], theta [rad])
+        A heading beyond 2 pi in magnitude is refused (almost surely degrees).
     start_speed, goal_speed : float
         Boundary speeds [m/s], > 0.
     duration : float
         [s], > 0. Past it the cubic would be extrapolated, so a scenario may not run longer.
+    start_deg, goal_deg : (x [m], y [m], theta [deg]), keyword only
+        The poses with the heading in degrees (the TOML keys of the same names), instead
+        of ``start``, ``goal``.
 
     Examples
     --------
@@ -88,16 +92,38 @@ class Hermite(Polynomial):
     >>> ref = Hermite((0, 0, math.radians(45)), (3.5, 5, math.radians(-90)), 0.5, 0.5, 10.0)
     >>> [round(float(c), 3) for c in ref(10.0)[:, 0]]
     [3.5, 5.0]
+    >>> Hermite(start_deg=(0, 0, 45), goal_deg=(3.5, 5, -90), start_speed=0.5, goal_speed=0.5) == ref
+    True
     """
 
     defined_beyond_duration = False
 
-    def __init__(self, start, goal, start_speed: float, goal_speed: float, duration: float = 10.0):
+    def __init__(
+        self,
+        start=None,
+        goal=None,
+        start_speed: float | None = None,
+        goal_speed: float | None = None,
+        duration: float = 10.0,
+        *,
+        start_deg=None,
+        goal_deg=None,
+    ):
+        poses = []
+        for name, rad, deg in (("start", start, start_deg), ("goal", goal, goal_deg)):
+            pose = radians(f"reference.{name}", rad, deg, index=2)
+            if pose is None:
+                raise TrajectoryError(f"reference.{name}: missing (a pose [x, y, theta] [rad], or {name}_deg)")
+            if len(pose) != 3:
+                raise TrajectoryError(f"reference.{name}: must be [x, y, theta], got {rad if deg is None else deg!r}")
+            poses.append(pose)
         for name, val in (("start_speed", start_speed), ("goal_speed", goal_speed), ("duration", duration)):
+            if val is None:
+                raise TrajectoryError(f"reference.{name}: missing")
             if not (np.isfinite(val) and val > 0):
                 raise TrajectoryError(f"reference.{name}: must be > 0, got {val!r}")
-        x0, y0, th0 = (float(a) for a in start)
-        x1, y1, th1 = (float(a) for a in goal)
+        assert start_speed is not None and goal_speed is not None
+        (x0, y0, th0), (x1, y1, th1) = poses
         T = float(duration)
         coeffs = []
         for p0, p1, m0, m1 in (
@@ -117,11 +143,10 @@ class Hermite(Polynomial):
     def to_config(self) -> dict:
         if self.config is not None:
             return dict(self.config)
-        pose = lambda p: [p[0], p[1], math.degrees(p[2])]  # noqa: E731
-        return {
+        return {  # radians, exactly as held (the keys without _deg)
             "kind": "hermite",
-            "start": pose(self.start),
-            "goal": pose(self.goal),
+            "start": list(self.start),
+            "goal": list(self.goal),
             "start_speed": self.start_speed,
             "goal_speed": self.goal_speed,
             "duration": self.duration,
@@ -135,10 +160,15 @@ class Hermite(Polynomial):
 
 
 def hermite_reference(
-    start: Sequence[float], goal: Sequence[float], start_speed: float, goal_speed: float, duration: float
+    start: Sequence[float] | None,
+    goal: Sequence[float] | None,
+    start_speed: float,
+    goal_speed: float,
+    duration: float,
+    **degrees: Sequence[float],
 ) -> Hermite:
     """:class:`Hermite` (former name)."""
-    return Hermite(start, goal, start_speed, goal_speed, duration)
+    return Hermite(start, goal, start_speed, goal_speed, duration, **degrees)
 
 
 #: former name
