@@ -362,3 +362,38 @@ def test_references_round_trip_through_toml_exactly():
     # read from a file: written back with the keys as given
     s = scenario_from_dict({"reference": {**HERMITE_DEG, **SPEEDS}})
     assert tomllib.loads(scenario_to_toml(s))["reference"]["start_deg"] == [0.0, 0.0, 45.0]
+
+
+# ------------------------------------------------------------------ Signal takes the [disturbance.x] keys
+def test_signal_takes_the_toml_keys_in_python():
+    wind = w.Signal(offset=1.5, amplitude=2.5, frequency=4.0, phase=0.0)
+    assert wind == w.Signal(offset=1.5, sinusoids=[(2.5, 4.0, 0.0)])
+    table = {"offset": 1.5, "amplitude": 2.5, "frequency": 4.0, "phase": 0.0}
+    assert scenario_from_dict({"reference": CIRCLE, "disturbance": {"x": table}}).disturbance_x == wind
+    t = np.linspace(0.0, 3.0, 7)
+    np.testing.assert_allclose(wind(t), 1.5 + 2.5 * np.sin(4.0 * t), rtol=0, atol=1e-14)  # (60)
+    two = w.Signal(amplitude=[1.0, 0.5], frequency=[2.0, 3.0], phase=math.pi / 2)  # phase in radians
+    np.testing.assert_allclose(two(t), np.cos(2 * t) + 0.5 * np.cos(3 * t), rtol=0, atol=1e-14)
+    assert w.Signal(amplitude=0.0, frequency=4.0).sinusoids == ()
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (
+            {"amplitude": [1.0, 2.0], "frequency": [1.0, 2.0, 3.0]},
+            "disturbance.amplitude: has 2 values, the other sinusoid lists have 3",
+        ),
+        ({"amplitude": "2.5"}, "disturbance.amplitude: must be a number, got '2.5'"),
+        (
+            {"amplitude": 1.0, "sinusoids": [(1.0, 2.0, 0.0)]},
+            "disturbance: give sinusoids or amplitude, not both (they are the same sinusoids)",
+        ),
+        (
+            {"amplitud": 1.0},
+            "disturbance.amplitud: unknown key (allowed: offset, slope, sinusoids, amplitude, frequency, phase)",
+        ),
+    ],
+)
+def test_signal_keywords_refused(kw, message):
+    _refused(message, lambda: w.Signal(**kw))

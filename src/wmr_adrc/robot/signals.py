@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from wmr_adrc.errors import ConfigError
 from wmr_adrc.jit import layout, njit
+from wmr_adrc.validation import number
 
 #: Header of a packed signal, then ``count`` sinusoids of layout SIN.
 SIG = layout("SIG", "offset slope count")
@@ -134,7 +135,32 @@ def table_rate(sig: np.ndarray, tab: np.ndarray, row0: int, k: int) -> float:
     return out
 
 
-@dataclass(frozen=True)
+#: a signal's sinusoid keys, as in a ``[disturbance.x]`` table and Signal's keywords
+SINUSOID_KEYS = ("amplitude", "frequency", "phase")
+
+
+def sinusoids_of(key: str, amplitude=0.0, frequency=0.0, phase=0.0) -> tuple[tuple[float, float, float], ...]:
+    """``(amplitude, frequency, phase)`` triples from the three keys, each a number or a list.
+
+    A lone number goes with every element of the other lists; lists must have equal
+    lengths; zero-amplitude sinusoids are dropped. ConfigError naming ``key.<name>``.
+    """
+    parts = []
+    for k, v in zip(SINUSOID_KEYS, (amplitude, frequency, phase), strict=True):
+        if isinstance(v, list | tuple | np.ndarray):
+            parts.append([number(f"{key}.{k}[{i}]", x) for i, x in enumerate(v)])
+        else:
+            parts.append([number(f"{key}.{k}", v)])
+    n = max(map(len, parts))
+    for j, p in enumerate(parts):
+        if len(p) == 1 and n > 1:  # a lone number goes with every element of the other lists
+            parts[j] = p * n
+        elif len(p) != n:
+            raise ConfigError(f"{key}.{SINUSOID_KEYS[j]}: has {len(p)} values, the other sinusoid lists have {n}")
+    return tuple(s for s in zip(*parts, strict=True) if s[0] != 0.0)
+
+
+@dataclass(frozen=True, init=False)
 class Signal:
     """``offset + slope t + sum amplitude sin(frequency t + phase)``.
 
@@ -145,11 +171,46 @@ class Signal:
     slope : float
         Linear drift [m/s^2] (a ramp disturbance).
     sinusoids : tuple of (amplitude [m/s], frequency [rad/s], phase [rad])
+    amplitude, frequency, phase : float or list of float, keyword only
+        The ``[disturbance.x]`` keys: the sinusoids as three numbers or equal-length
+        lists (a lone number goes with every element of the others), instead of
+        ``sinusoids``. ``phase`` is in radians, as in the TOML table.
+
+    Examples
+    --------
+    >>> Signal(offset=1.5, amplitude=2.5, frequency=4.0) == Signal(offset=1.5, sinusoids=[(2.5, 4.0, 0.0)])
+    True
     """
 
     offset: float = 0.0
     slope: float = 0.0
     sinusoids: tuple[tuple[float, float, float], ...] = field(default_factory=tuple)
+
+    def __init__(
+        self,
+        offset: float = 0.0,
+        slope: float = 0.0,
+        sinusoids=(),
+        *,
+        amplitude=None,
+        frequency=None,
+        phase=None,
+        **unknown,
+    ):
+        for k in unknown:
+            allowed = ", ".join(("offset", "slope", "sinusoids", *SINUSOID_KEYS))
+            raise ConfigError(f"disturbance.{k}: unknown key (allowed: {allowed})")
+        given = {k: v for k, v in zip(SINUSOID_KEYS, (amplitude, frequency, phase), strict=True) if v is not None}
+        if given:
+            if len(sinusoids):
+                raise ConfigError(
+                    f"disturbance: give sinusoids or {', '.join(given)}, not both (they are the same sinusoids)"
+                )
+            sinusoids = sinusoids_of("disturbance", **given)
+        object.__setattr__(self, "offset", offset)
+        object.__setattr__(self, "slope", slope)
+        object.__setattr__(self, "sinusoids", sinusoids)
+        self.__post_init__()
 
     def __post_init__(self):
         vals = [self.offset, self.slope]
@@ -166,7 +227,9 @@ class Signal:
             raise ConfigError("disturbance: each sinusoid is (amplitude, frequency, phase)")
         if not all(map(math.isfinite, vals)):
             raise ConfigError("disturbance: all values must be finite")
-        object.__setattr__(self, "sinusoids", tuple(zip(vals[2::3], vals[3::3], vals[4::3])))
+        object.__setattr__(self, "offset", vals[0])
+        object.__setattr__(self, "slope", vals[1])
+        object.__setattr__(self, "sinusoids", tuple(zip(vals[2::3], vals[3::3], vals[4::3], strict=True)))
 
     def pack(self) -> np.ndarray:
         """Packed float64 array for the compiled kernels."""

@@ -21,7 +21,7 @@ from pydantic import Field
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.params import Robot, Slip
-from wmr_adrc.robot.signals import Signal
+from wmr_adrc.robot.signals import SINUSOID_KEYS, Signal, sinusoids_of
 from wmr_adrc.settings.physics import Physics, Plant, check_physics_plant
 from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial, Metrics, Observer, Sensor
 from wmr_adrc.trajectories.base import Reference
@@ -281,25 +281,10 @@ def signal_from_config(key: str, d: dict) -> Signal:
     check_keys(key, d, _SIGNAL_KEYS)
     offset = number(f"{key}.offset", d.get("offset", 0.0))
     slope = number(f"{key}.slope", d.get("slope", 0.0))
-    parts = []
-    for k in _SINUSOID_KEYS:
-        v = d.get(k, 0.0)
-        if isinstance(v, list):
-            parts.append([number(f"{key}.{k}[{i}]", x) for i, x in enumerate(v)])
-        else:
-            parts.append([number(f"{key}.{k}", v)])
-    n = max(map(len, parts))
-    for j, p in enumerate(parts):
-        if len(p) == 1 and n > 1:  # a lone number goes with every element of the other lists
-            parts[j] = p * n
-        elif len(p) != n:
-            raise ConfigError(f"{key}.{_SINUSOID_KEYS[j]}: has {len(p)} values, the other sinusoid lists have {n}")
-    sins = tuple(s for s in zip(*parts) if s[0] != 0.0)
-    return Signal(offset=offset, slope=slope, sinusoids=sins)
+    return Signal(offset=offset, slope=slope, sinusoids=sinusoids_of(key, **{k: d[k] for k in SINUSOID_KEYS if k in d}))
 
 
-_SINUSOID_KEYS = ("amplitude", "frequency", "phase")
-_SIGNAL_KEYS = ("offset", "slope", *_SINUSOID_KEYS)
+_SIGNAL_KEYS = ("offset", "slope", *SINUSOID_KEYS)
 
 
 def signal_to_config(s: Signal) -> dict:
