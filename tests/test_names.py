@@ -397,3 +397,20 @@ def test_signal_takes_the_toml_keys_in_python():
 )
 def test_signal_keywords_refused(kw, message):
     _refused(message, lambda: w.Signal(**kw))
+
+
+# ------------------------------------------------------------------ smaller: the default metrics window
+def test_default_metrics_window_is_relative_to_a_short_run():
+    ref = w.Circle(center=(0, 1), radius=1.0, speed=0.15)
+    assert w.Scenario(duration=2, reference=ref).metrics.after == 1.0  # was refused: after = 2 >= duration
+    assert w.Scenario(duration=10, reference=ref).metrics.after == 2.0
+    assert w.Scenario(duration=2, reference=ref).replace(duration=10).metrics.after == 2.0  # default follows
+    given = w.Scenario(duration=3, reference=ref, metrics={"after": 1.5})
+    assert given.replace(duration=10).metrics.after == 1.5  # a given window is kept
+    _refused("metrics.after: must be < duration = 1, got 1.5", lambda: given.replace(duration=1.0))
+    _refused(
+        "metrics.after: must be < duration = 2, got 2",
+        lambda: w.Scenario(duration=2, reference=ref, metrics={"after": 2.0}),
+    )
+    assert scenario_from_dict({"duration": 2.0, "reference": CIRCLE}).metrics.after == 1.0
+    assert w.load_scenario("paper-hermite").metrics.after == 2.0

@@ -23,7 +23,17 @@ from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.params import Robot, Slip
 from wmr_adrc.robot.signals import SINUSOID_KEYS, Signal, sinusoids_of
 from wmr_adrc.settings.physics import Physics, Plant, check_physics_plant
-from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial, Metrics, Observer, Sensor
+from wmr_adrc.settings.sections import (
+    METRICS_AFTER,
+    Actuator,
+    ControllerName,
+    DefaultAfter,
+    Gains,
+    Initial,
+    Metrics,
+    Observer,
+    Sensor,
+)
 from wmr_adrc.trajectories.base import Reference
 from wmr_adrc.validation import (
     Alias,
@@ -198,6 +208,12 @@ class Scenario:
         for key, sig in (("disturbance.x", self.disturbance_x), ("disturbance.y", self.disturbance_y)):
             if not isinstance(sig, Signal):
                 raise ConfigError(f"{key}: must be a wmr_adrc.Signal, got {sig!r}")
+        if isinstance(self.metrics.after, DefaultAfter):  # not given: relative to a short run
+            after = DefaultAfter(min(METRICS_AFTER, self.duration / 2))
+            if after != self.metrics.after:
+                metrics = Metrics()
+                object.__setattr__(metrics, "after", after)
+                object.__setattr__(self, "metrics", metrics)
         if self.metrics.after >= self.duration:
             raise ConfigError(f"metrics.after: must be < duration = {self.duration:g}, got {self.metrics.after:g}")
         if self.sensor.measurement_period is not None:
@@ -264,7 +280,8 @@ class Scenario:
     def replace(self, **changes: Any) -> Scenario:
         """A copy with fields replaced (sections as objects or dicts of their keys), validated again.
 
-        ``controller_frequency`` replaces ``sample_time``.
+        ``controller_frequency`` replaces ``sample_time``; a default ``metrics.after``
+        (none given) follows the new duration.
         """
         changes, _ = resolve_aliases(type(self), "", (), changes)
         return dataclasses.replace(self, **changes)

@@ -208,11 +208,27 @@ class Sensor:
         return math.radians(self.noise_theta_deg)
 
 
+class DefaultAfter(float):
+    """The default ``metrics.after`` [s]: a float that remembers it was not given.
+
+    A :class:`~wmr_adrc.Scenario` sets it to ``min(2 s, duration / 2)`` on construction,
+    again on every copy with a new duration; a value given is a plain float and is kept.
+    """
+
+
+#: the default transient [s] excluded from the ``*_after`` metrics (shorter runs: half the run)
+METRICS_AFTER = DefaultAfter(2.0)
+
+
 @settings("metrics")
 class Metrics:
-    """``[metrics]``: ``after`` [s], the transient excluded from the ``*_after`` metrics."""
+    """``[metrics]``: ``after`` [s], the transient excluded from the ``*_after`` metrics.
 
-    after: NonNegative = 2.0
+    Absent: ``min(2 s, duration / 2)``, set by the :class:`~wmr_adrc.Scenario` (so a 2 s
+    run is not refused for its default window).
+    """
+
+    after: NonNegative = METRICS_AFTER
 
 
 #: former names
