@@ -414,3 +414,37 @@ def test_default_metrics_window_is_relative_to_a_short_run():
     )
     assert scenario_from_dict({"duration": 2.0, "reference": CIRCLE}).metrics.after == 1.0
     assert w.load_scenario("paper-hermite").metrics.after == 2.0
+
+
+# ------------------------------------------------------------------ smaller: metrics on a bad shape, figures' folder
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            (np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3))),
+            "t: must be a non-empty 1-D array of times, got shape (2, 3)",
+        ),
+        (
+            (np.arange(3.0), np.zeros((1, 3)), np.zeros((2, 3))),
+            "pose: must have shape (2, 3) (rows, samples), got (1, 3)",
+        ),
+        (
+            (np.arange(3.0), np.zeros((2, 3)), np.zeros((2, 4))),
+            "reference: must have shape (2, 3) (rows, samples), got (2, 4)",
+        ),
+        ((["a", "b"], np.zeros((2, 2)), np.zeros((2, 2))), "t: must be an array of numbers, got list"),
+    ],
+)
+def test_metrics_from_trajectory_refuses_a_bad_shape_with_a_config_error(args, message):
+    _refused(message, lambda: w.metrics_from_trajectory(*args))
+
+
+def test_save_figures_creates_its_folder(tmp_path):
+    from wmr_adrc.plotting import save_figures
+
+    s = w.Scenario(duration=1.0, sample_time=0.01, reference=w.Circle(radius=1.0, speed=0.3), controllers=("fbtc",))
+    results = {"fbtc": w.simulate(s, "fbtc")}
+    out = tmp_path / "not" / "yet" / "there"
+    paths = save_figures(results, s, out)
+    assert [p.name for p in paths] == ["tracking.png", "inputs.png"]
+    assert all(p.is_file() and p.stat().st_size > 1000 for p in paths)

@@ -101,8 +101,9 @@ def plot_inputs(results: dict) -> Figure:
 
 
 def save_figures(results: dict, scenario: Scenario, out: Path) -> list[Path]:
-    """Write tracking.png, disturbance.png (FBADRC) and inputs.png into ``out``."""
+    """Write tracking.png, disturbance.png (FBADRC) and inputs.png into ``out`` (created if missing)."""
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     paths = []
     # a planned reference carries its problem (room, obstacles); plotting never parses or plans
     problem = getattr(scenario.reference, "problem", None)

@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from wmr_adrc.errors import ConfigError
 from wmr_adrc.simulation import kernel as K
 from wmr_adrc.trajectories.base import Reference
 
@@ -104,10 +105,17 @@ def metrics_from_accumulators(m: np.ndarray, controller: str) -> dict:
     return out
 
 
+def _array(name: str, a) -> np.ndarray:
+    try:
+        return np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: must be an array of numbers, got {type(a).__name__}") from None
+
+
 def _rows(name: str, a, n: int, rows: int) -> np.ndarray:
-    a = np.asarray(a, dtype=float)
+    a = _array(name, a)
     if a.ndim != 2 or a.shape[0] < rows or a.shape[1] != n:
-        raise ValueError(f"{name}: must have shape ({rows}, {n}) (rows, samples), got {a.shape}")
+        raise ConfigError(f"{name}: must have shape ({rows}, {n}) (rows, samples), got {a.shape}")
     return a
 
 
@@ -165,9 +173,9 @@ def metrics_from_trajectory(
     >>> m["rmse"], m["rmse_after"], m["iae"]
     (5.0, 5.0, 12.5)
     """
-    t = np.asarray(t, dtype=float)
+    t = _array("t", t)
     if t.ndim != 1 or t.size == 0:
-        raise ValueError(f"t: must be a non-empty 1-D array of times, got shape {t.shape}")
+        raise ConfigError(f"t: must be a non-empty 1-D array of times, got shape {t.shape}")
     n = t.size
     pose = _rows("pose", pose, n, 2)
     if hasattr(reference, "derivatives"):
