@@ -139,7 +139,9 @@ def table_rate(sig: np.ndarray, tab: np.ndarray, row0: int, k: int) -> float:
 SINUSOID_KEYS = ("amplitude", "frequency", "phase")
 
 
-def sinusoids_of(key: str, amplitude=0.0, frequency=0.0, phase=0.0) -> tuple[tuple[float, float, float], ...]:
+def sinusoids_of(
+    key: str, amplitude: ArrayLike = 0.0, frequency: ArrayLike = 0.0, phase: ArrayLike = 0.0
+) -> tuple[tuple[float, float, float], ...]:
     """``(amplitude, frequency, phase)`` triples from the three keys, each a number or a list.
 
     A lone number goes with every element of the other lists; lists must have equal
