@@ -14,20 +14,42 @@ import dataclasses
 import math
 from dataclasses import field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, ClassVar
 
 from pydantic import Field
 
 from wmr_adrc.errors import ConfigError, WmrAdrcError
 from wmr_adrc.observers.extended import observer_for
 from wmr_adrc.robot.params import Robot, Slip
-from wmr_adrc.robot.signals import Signal
+from wmr_adrc.robot.signals import SINUSOID_KEYS, Signal, sinusoids_of
 from wmr_adrc.settings.physics import Physics, Plant, check_physics_plant
-from wmr_adrc.settings.sections import Actuator, ControllerName, Gains, Initial, Metrics, Observer, Sensor
+from wmr_adrc.settings.sections import (
+    METRICS_AFTER,
+    Actuator,
+    ControllerName,
+    DefaultAfter,
+    Gains,
+    Initial,
+    Metrics,
+    Observer,
+    Sensor,
+)
 from wmr_adrc.trajectories.base import Reference
-from wmr_adrc.validation import Positive, check_keys, number, settings, table, whole_multiple
+from wmr_adrc.validation import (
+    Alias,
+    Positive,
+    check_keys,
+    number,
+    resolve_aliases,
+    settings,
+    table,
+    whole_multiple,
+)
 
 _DEFAULT_CONTROLLERS: tuple[ControllerName, ...] = ("fbtc", "fsmc", "fbadrc")
+
+#: ``controller_frequency`` [Hz] (Nav2's controller_server name) for ``sample_time`` = 1 / f
+_FREQUENCY = Alias("controller_frequency", "sample_time", "1 / controller_frequency", lambda f: 1.0 / f)
 
 
 def check_reference(value: Any, key: str = "reference") -> Reference:
@@ -65,6 +87,8 @@ class ControllerSettings:
     robot : Robot
     sample_time : float
         Controller period T [s].
+    controller_frequency : float
+        1 / T [Hz] (Nav2's name), instead of ``sample_time``, never with it.
     gains : Gains
     observer : Observer
     actuator : Actuator
@@ -76,6 +100,8 @@ class ControllerSettings:
     gains: Gains = field(default_factory=Gains)
     observer: Observer = field(default_factory=Observer)
     actuator: Actuator = field(default_factory=Actuator)
+
+    __aliases__: ClassVar = (_FREQUENCY,)
 
     def __post_init__(self):
         check_controller(self.reference, self.sample_time, self.gains, self.observer, self.actuator)
@@ -118,6 +144,8 @@ class Scenario:
         RK4 step [s] of the plant.
     sample_time : float, optional
         Controller period [s], a whole multiple of ``dt`` (default ``dt``).
+    controller_frequency : float, optional
+        1 / sample_time [Hz] (Nav2's name), instead of ``sample_time``, never with it.
     controllers : tuple of {"fbtc", "fsmc", "fbadrc"}
         Those :func:`~wmr_adrc.simulate_all` runs.
     robot, initial, slip, gains, observer, metrics, actuator, sensor, plant, physics : settings
@@ -164,6 +192,7 @@ class Scenario:
     base_dir: Annotated[Path, Field(strict=False)] = field(default=Path("."), repr=False, compare=False)
 
     __toml_names__ = {"disturbance_x": "disturbance.x", "disturbance_y": "disturbance.y"}
+    __aliases__: ClassVar = (_FREQUENCY,)
 
     def __post_init__(self):
         if self.sample_time is None:
@@ -179,6 +208,12 @@ class Scenario:
         for key, sig in (("disturbance.x", self.disturbance_x), ("disturbance.y", self.disturbance_y)):
             if not isinstance(sig, Signal):
                 raise ConfigError(f"{key}: must be a wmr_adrc.Signal, got {sig!r}")
+        if isinstance(self.metrics.after, DefaultAfter):  # not given: relative to a short run
+            after = DefaultAfter(min(METRICS_AFTER, self.duration / 2))
+            if after != self.metrics.after:
+                metrics = Metrics()
+                object.__setattr__(metrics, "after", after)
+                object.__setattr__(self, "metrics", metrics)
         if self.metrics.after >= self.duration:
             raise ConfigError(f"metrics.after: must be < duration = {self.duration:g}, got {self.metrics.after:g}")
         if self.sensor.measurement_period is not None:
@@ -243,7 +278,12 @@ class Scenario:
 
     # ---- copies and plain data
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with fields replaced (sections as objects or dicts of their keys), validated again."""
+        """A copy with fields replaced (sections as objects or dicts of their keys), validated again.
+
+        ``controller_frequency`` replaces ``sample_time``; a default ``metrics.after``
+        (none given) follows the new duration.
+        """
+        changes, _ = resolve_aliases(type(self), "", (), changes)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -258,25 +298,10 @@ def signal_from_config(key: str, d: dict) -> Signal:
     check_keys(key, d, _SIGNAL_KEYS)
     offset = number(f"{key}.offset", d.get("offset", 0.0))
     slope = number(f"{key}.slope", d.get("slope", 0.0))
-    parts = []
-    for k in _SINUSOID_KEYS:
-        v = d.get(k, 0.0)
-        if isinstance(v, list):
-            parts.append([number(f"{key}.{k}[{i}]", x) for i, x in enumerate(v)])
-        else:
-            parts.append([number(f"{key}.{k}", v)])
-    n = max(map(len, parts))
-    for j, p in enumerate(parts):
-        if len(p) == 1 and n > 1:  # a lone number goes with every element of the other lists
-            parts[j] = p * n
-        elif len(p) != n:
-            raise ConfigError(f"{key}.{_SINUSOID_KEYS[j]}: has {len(p)} values, the other sinusoid lists have {n}")
-    sins = tuple(s for s in zip(*parts) if s[0] != 0.0)
-    return Signal(offset=offset, slope=slope, sinusoids=sins)
+    return Signal(offset=offset, slope=slope, sinusoids=sinusoids_of(key, **{k: d[k] for k in SINUSOID_KEYS if k in d}))
 
 
-_SINUSOID_KEYS = ("amplitude", "frequency", "phase")
-_SIGNAL_KEYS = ("offset", "slope", *_SINUSOID_KEYS)
+_SIGNAL_KEYS = ("offset", "slope", *SINUSOID_KEYS)
 
 
 def signal_to_config(s: Signal) -> dict:
