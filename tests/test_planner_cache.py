@@ -149,3 +149,16 @@ def test_large_source_is_compiled_at_o0(compiled_dir, tmp_path, monkeypatch):
     high = plan(SMALL, SMALL_OPTIONS, cache=SolverCache(directory=compiled_dir, compile="never"))
     assert low.report.loaded and high.report.loaded
     np.testing.assert_array_equal(low.coefficients, high.coefficients)
+
+
+def test_too_large_a_source_is_not_compiled_nor_queued_again(tmp_path, monkeypatch):
+    """C beyond MAX_SOURCE: no library, a .skip mark, and schedule() queues it no more (the compiler's memory)."""
+    monkeypatch.setattr(disk, "MAX_SOURCE", 1000)
+    assert disk.publish(tmp_path, KEY) is None
+    stem = disk.disk_key(KEY)
+    assert (tmp_path / f"{stem}.skip").exists() and not (tmp_path / f"{stem}.so").exists()
+    monkeypatch.setattr(disk, "_spawn", lambda cmd: pytest.fail("a helper was started"))
+    assert disk.schedule(tmp_path, KEY) is False
+    assert not (tmp_path / "queue").exists() or not list((tmp_path / "queue").glob("*.json"))
+    ref = plan(SMALL, SMALL_OPTIONS, cache=SolverCache(directory=tmp_path, compile="background"))
+    assert ref.report.built and not ref.report.loaded  # planned in memory, as without a disk cache

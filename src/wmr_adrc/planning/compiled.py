@@ -25,7 +25,9 @@ building it.)
   the C compiler's memory, which grows with the generated C (848 MB at its peak for the
   larger of the paper problem's 2 structures; figures below: 20 s for the paper's
   screening structure, 1.8-2.5 GB for a structure grown to 28 slots per interval).
-  The first helper a process starts says so in one line on stderr.
+  The first helper a process starts says so in one line on stderr. C beyond
+  :data:`MAX_SOURCE` (16 MB, about 30 slots per interval) is not compiled at all, which
+  bounds the compiler's memory to about 2 GB (34 MB of C took 7.5 GB).
 - **Opt-out.** ``WMR_ADRC_COMPILE=0`` (read at each new structure): no helper is started,
   nothing is queued, ``compile="wait"`` builds in memory too; planning is unchanged, only
   a fresh process pays the NLP construction again. ``SolverCache(compile="never")`` does
@@ -74,6 +76,12 @@ CFLAGS = ("-O1", "-fPIC", "-shared")
 #: the large structures (refinement grown to 16+ slots per interval) are rare.
 O1_MAX_SOURCE = 10_000_000
 CFLAGS_LARGE = ("-O0", "-fPIC", "-shared")
+#: Generated C larger than this [bytes] is not compiled at all (the structure is built in
+#: memory by each process that needs it, 0.2-1 s): the C compiler's memory grows with the
+#: source, 1.8 GB at -O0 for 13.6 MB (28 slots per interval) and 7.5 GB for 34 MB (80 slots
+#: per interval, a structure grown by refinement, seen on a 24 GB machine), and so large a
+#: structure is rarely met twice. Such a structure is marked ``<stem>.skip`` and not queued again.
+MAX_SOURCE = 16_000_000
 _LOCK_AGE = 900.0  # [s] a lock older than this is taken to be left by a dead helper
 _SLOT_AGE = 3600.0  # [s] the helper slot: refreshed per structure; older, or its process dead: free
 _SOURCES = ("nlp.py", "basis.py", "compiled.py")  # the modules that define the NLP and its layout
@@ -312,6 +320,8 @@ def schedule(directory: pathlib.Path | None, key: tuple, wait: bool = False) -> 
             while subprocess.run(cmd, check=False, **_QUIET).returncode == _BUSY:
                 time.sleep(0.2)  # another helper holds the slot: compile after it
             return (directory / f"{disk_key(key)}.json").exists()
+        if (directory / f"{disk_key(key)}.skip").exists():
+            return False  # too large to compile (MAX_SOURCE): built in memory each time
         _enqueue(directory, key)
         _start_drain(directory)
     except OSError:
@@ -385,6 +395,12 @@ def publish(directory: pathlib.Path, key: tuple) -> pathlib.Path | None:
                 nlp.solver.generate_dependencies("wmr_nlp.c")
             finally:
                 os.chdir(cwd)
+            size = (tmp / "wmr_nlp.c").stat().st_size
+            if size > MAX_SOURCE:
+                (directory / f"{stem}.skip").write_text(
+                    f"{size} bytes of C > MAX_SOURCE = {MAX_SOURCE}: not compiled\n"
+                )
+                return None
             cc = os.environ.get("CC", "cc")
             flags = CFLAGS if (tmp / "wmr_nlp.c").stat().st_size <= O1_MAX_SOURCE else CFLAGS_LARGE
             subprocess.run(
