@@ -26,8 +26,8 @@ building it.)
   larger of the paper problem's 2 structures; figures below: 20 s for the paper's
   screening structure, 1.8-2.5 GB for a structure grown to 28 slots per interval).
   The first helper a process starts says so in one line on stderr. C beyond
-  :data:`MAX_SOURCE` (16 MB, about 30 slots per interval) is not compiled at all, which
-  bounds the compiler's memory to about 2 GB (34 MB of C took 7.5 GB).
+  :data:`MAX_SOURCE` (24 MB, about 50 slots per interval) is not compiled at all, which
+  bounds the compiler's memory to a few GB (34 MB of C took 7.5 GB at ``-O0``).
 - **Opt-out.** ``WMR_ADRC_COMPILE=0`` (read at each new structure): no helper is started,
   nothing is queued, ``compile="wait"`` builds in memory too; planning is unchanged, only
   a fresh process pays the NLP construction again. ``SolverCache(compile="never")`` does
@@ -80,8 +80,10 @@ CFLAGS_LARGE = ("-O0", "-fPIC", "-shared")
 #: memory by each process that needs it, 0.2-1 s): the C compiler's memory grows with the
 #: source, 1.8 GB at -O0 for 13.6 MB (28 slots per interval) and 7.5 GB for 34 MB (80 slots
 #: per interval, a structure grown by refinement, seen on a 24 GB machine), and so large a
-#: structure is rarely met twice. Such a structure is marked ``<stem>.skip`` and not queued again.
-MAX_SOURCE = 16_000_000
+#: structure is rarely met twice. Such a structure is marked ``<stem>.skip`` and not queued
+#: again. (The 0.5 m door's refined structure, 18.8 MB, stays below it: compiled, it plans
+#: in a fresh process without building.)
+MAX_SOURCE = 24_000_000
 _LOCK_AGE = 900.0  # [s] a lock older than this is taken to be left by a dead helper
 _SLOT_AGE = 3600.0  # [s] the helper slot: refreshed per structure; older, or its process dead: free
 _SOURCES = ("nlp.py", "basis.py", "compiled.py")  # the modules that define the NLP and its layout
