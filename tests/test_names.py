@@ -291,12 +291,12 @@ def test_hermite_angle_refused_alike_in_python_and_toml(python, table, message):
 
 def test_hermite_missing_pose_is_a_one_line_error():
     _refused(
-        "reference.goal: missing (a pose [x, y, theta] [rad], or goal_deg)",
+        "reference.goal: missing (need goal = [x, y, theta] [rad] or goal_deg = [x, y, theta_deg])",
         lambda: w.Hermite(start=(0, 0, 0), start_speed=0.5, goal_speed=0.5),
         TrajectoryError,
     )
     _refused(
-        "reference.goal: missing (start = [x, y, theta] [rad], or goal_deg with theta in degrees)",
+        "reference.goal: missing (need goal = [x, y, theta] [rad] or goal_deg = [x, y, theta_deg])",
         lambda: scenario_from_dict({"reference": {"kind": "hermite", "start": [0, 0, 0], **SPEEDS}}),
     )
 

@@ -96,6 +96,25 @@ def radians(key: str, rad: Any = None, deg: Any = None, *, index: int | None = N
     return tuple(parts)
 
 
+def pose(key: str, rad: Any = None, deg: Any = None) -> tuple | None:
+    """A pose ``[x, y, theta]`` given as ``key`` (theta [rad]) or ``key_deg`` (theta [deg]).
+
+    ``(x, y, theta [rad])`` by :func:`radians`, or None when neither is given (the caller
+    raises :func:`missing_pose`); ConfigError when it is not three numbers.
+    """
+    p = radians(key, rad, deg, index=2)
+    if p is not None and len(p) != 3:
+        given, gkey, unit = (rad, key, "theta") if deg is None else (deg, key + "_deg", "theta_deg")
+        raise ConfigError(f"{gkey}: must be [x, y, {unit}], got {given!r}")
+    return p
+
+
+def missing_pose(key: str) -> str:
+    """The message for a pose given neither as ``key`` nor as ``key_deg``."""
+    name = key.rsplit(".", 1)[-1]
+    return f"{key}: missing (need {name} = [x, y, theta] [rad] or {name}_deg = [x, y, theta_deg])"
+
+
 def _field_type(cls, name: str):
     """The type of field ``name`` of ``cls``, Annotated and Optional unwrapped."""
     tp = typing.get_type_hints(cls, include_extras=True).get(name) if cls is not None else None
@@ -332,6 +351,8 @@ def table(key: str, value: Any) -> dict:
 __all__ = [
     "Alias",
     "radians",
+    "pose",
+    "missing_pose",
     "resolve_aliases",
     "integer",
     "whole_multiple",

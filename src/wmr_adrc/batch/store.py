@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 
 from wmr_adrc.batch.study import Study
 from wmr_adrc.errors import ConfigError
+from wmr_adrc.outputs import write_text_atomic
 
 
 def _chunk_path(out: Path, chunk: int) -> Path:
@@ -73,9 +74,7 @@ def prepare_output(study: Study, out: Path, resume: bool) -> set[int]:
         "variants_per_chunk": study.variants_per_chunk,
         "study": study.to_dict(),
     }
-    tmp = manifest.with_name(".study.json.tmp")
-    tmp.write_text(json.dumps(info, indent=1, default=repr) + "\n")
-    os.replace(tmp, manifest)
+    write_text_atomic(manifest, json.dumps(info, indent=1, default=repr) + "\n")
     return {c for c in done if c < study.n_chunks}
 
 

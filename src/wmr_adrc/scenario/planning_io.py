@@ -23,7 +23,7 @@ from wmr_adrc.planning import (
 )
 from wmr_adrc.robot.params import Robot
 from wmr_adrc.trajectories.bspline import BSplineReference
-from wmr_adrc.validation import number, radians
+from wmr_adrc.validation import missing_pose, number, pose
 
 __all__ = ["problem_from_config", "reference_from_config"]
 
@@ -59,16 +59,10 @@ _OBSTACLE_KEYS = {
 
 def _pose(section: dict, key: str):
     """``key`` (``[x, y, theta]`` [m, m, rad]) or ``key_deg`` (theta in degrees), the pose in radians."""
-    for k, unit in ((key, "theta"), (f"{key}_deg", "theta_deg")):
-        val = section.get(k)
-        if val is not None and (not isinstance(val, list | tuple) or len(val) != 3):
-            raise ConfigError(f"reference.{k}: must be [x, y, {unit}], got {val!r}")
-    pose = radians(f"reference.{key}", section.get(key), section.get(f"{key}_deg"), index=2)
-    if pose is None:
-        raise ConfigError(
-            f"reference.{key}: missing (need {key} = [x, y, theta] [rad] or {key}_deg = [x, y, theta_deg])"
-        )
-    return pose
+    p = pose(f"reference.{key}", section.get(key), section.get(f"{key}_deg"))
+    if p is None:
+        raise ConfigError(missing_pose(f"reference.{key}"))
+    return p
 
 
 def _obstacles(raw) -> tuple:

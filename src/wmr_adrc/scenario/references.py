@@ -39,20 +39,6 @@ def _numbers(key: str, value, length: int | None = None) -> list[float]:
     return out
 
 
-def _poses(d: dict) -> dict:
-    """The ``start``/``start_deg`` and ``goal``/``goal_deg`` keys given, as checked lists of three numbers."""
-    out = {}
-    for name in ("start", "goal"):
-        if name not in d and f"{name}_deg" not in d:
-            raise ConfigError(
-                f"reference.{name}: missing (start = [x, y, theta] [rad], or {name}_deg with theta in degrees)"
-            )
-        for k in (name, f"{name}_deg"):
-            if k in d:
-                out[k] = _numbers(f"reference.{k}", d[k], 3)
-    return out
-
-
 def _require(d: dict, kind: str, keys) -> None:
     for k in keys:
         if k not in d:
@@ -105,7 +91,7 @@ def build_reference(
         elif kind == "hermite":
             keys = ("start", "start_deg", "goal", "goal_deg", "start_speed", "goal_speed")
             check_keys("reference", d, ("kind", *keys, "duration"))
-            poses = _poses(d)
+            poses = {k: d.get(k) for k in ("start", "start_deg", "goal", "goal_deg")}  # checked by Hermite
             _require(d, "hermite", ("start_speed", "goal_speed"))
             s0, s1 = (number(f"reference.{k}", d[k], positive=True) for k in ("start_speed", "goal_speed"))
             ref = Hermite(start_speed=s0, goal_speed=s1, duration=T(), **poses)

@@ -8,7 +8,7 @@ import numpy as np
 
 from wmr_adrc.errors import TrajectoryError
 from wmr_adrc.trajectories.base import Reference
-from wmr_adrc.validation import radians
+from wmr_adrc.validation import missing_pose, pose
 
 
 class Polynomial(Reference):
@@ -111,12 +111,10 @@ class Hermite(Polynomial):
     ):
         poses = []
         for name, rad, deg in (("start", start, start_deg), ("goal", goal, goal_deg)):
-            pose = radians(f"reference.{name}", rad, deg, index=2)
-            if pose is None:
-                raise TrajectoryError(f"reference.{name}: missing (a pose [x, y, theta] [rad], or {name}_deg)")
-            if len(pose) != 3:
-                raise TrajectoryError(f"reference.{name}: must be [x, y, theta], got {rad if deg is None else deg!r}")
-            poses.append(pose)
+            p = pose(f"reference.{name}", rad, deg)
+            if p is None:
+                raise TrajectoryError(missing_pose(f"reference.{name}"))
+            poses.append(p)
         for name, val in (("start_speed", start_speed), ("goal_speed", goal_speed), ("duration", duration)):
             if val is None:
                 raise TrajectoryError(f"reference.{name}: missing")
