@@ -48,7 +48,7 @@ class Robot:
     @classmethod
     def from_ros(cls, wheel_radius: float, wheel_separation: float) -> Robot:
         """Build from ROS diff_drive_controller parameters (``wheel_separation = 2 b``)."""
-        return cls(wheel_radius=wheel_radius, wheel_separation=wheel_separation)
+        return cls(wheel_radius=wheel_radius, half_track=0.5 * wheel_separation)
 
 
 @settings("slip")
